@@ -1,5 +1,25 @@
 //! Hybrid (multi-mode) trajectory optimisation.
 //!
-//! This crate will hold the NLP model with exact automatic derivatives, the
-//! in-house interior-point and SQP solvers and the multi-mode collocation
-//! transcription. It is generic: it never names a robot or an object.
+//! The crate solves nonlinear programs of the form
+//!
+//! ```text
+//! minimise    f(x)            over x ∈ Rⁿ
+//! subject to  g_l ≤ g(x) ≤ g_u     (m constraints; equality where g_l = g_u)
+//!             x_l ≤ x   ≤ x_u      (bounds; ±∞ allowed)
+//! ```
+//!
+//! [`nlp::Nlp`] is the contract between problem and solver: problems (the
+//! term-based model, the `.nl` reader, the multi-mode transcription) implement
+//! it, the solvers consume it and return a [`solution::Solution`].
+//! The crate is generic: it never names a robot or an object.
+//!
+//! Sizes: `n` variables, `m` constraints throughout.
+
+pub mod nlp;
+pub mod solution;
+
+pub use nlp::{
+    EvalError, EvalOutput, EvalRequest, HessianRequest, Iterate, Nlp, NlpBounds, NlpDims,
+    SparsityPattern,
+};
+pub use solution::{KktErrors, SolveStatus, Solution, Timings};

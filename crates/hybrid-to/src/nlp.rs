@@ -1,0 +1,237 @@
+//! The NLP contract between problems and solvers.
+//!
+//! Conventions (as in Ipopt):
+//! - the Lagrangian is `L(x, λ) = σ f(x) + λᵀ g(x)`, with `σ` the objective factor;
+//! - the Jacobian of `g` is `m × n`, given as values in the order of
+//!   [`NlpDims::jacobian`]'s triplets;
+//! - the Hessian of the Lagrangian is `n × n` symmetric, given as its **lower
+//!   triangle** (`row ≥ col`) in the order of [`NlpDims::hessian`]'s triplets;
+//! - infinite bounds are `f64::INFINITY` / `f64::NEG_INFINITY`.
+//!
+//! A solver calls [`Nlp::dims`], [`Nlp::bounds`] and [`Nlp::initial_point`]
+//! once per solve and [`Nlp::eval`] once per trial point with everything it
+//! needs at that point (this replaces Ipopt's `new_x` flag).
+
+use thiserror::Error;
+
+/// A sparsity pattern in coordinate (triplet) form: entry `k` sits at
+/// `(rows[k], cols[k])`. Entries are unique; order is the order of values.
+#[derive(Debug, Clone, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub struct SparsityPattern {
+    /// Number of rows of the matrix.
+    pub nrows: usize,
+    /// Number of columns of the matrix.
+    pub ncols: usize,
+    /// Row index of each structural non-zero.
+    pub rows: Vec<usize>,
+    /// Column index of each structural non-zero.
+    pub cols: Vec<usize>,
+}
+
+impl SparsityPattern {
+    /// An empty pattern of the given shape.
+    pub fn empty(nrows: usize, ncols: usize) -> Self {
+        Self {
+            nrows,
+            ncols,
+            rows: Vec::new(),
+            cols: Vec::new(),
+        }
+    }
+
+    /// Number of structural non-zeros.
+    pub fn nnz(&self) -> usize {
+        self.rows.len()
+    }
+}
+
+/// Sizes and derivative structure of a problem, computed once.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct NlpDims {
+    /// Number of variables.
+    pub n: usize,
+    /// Number of constraints.
+    pub m: usize,
+    /// Structure of the constraint Jacobian (`m × n`).
+    pub jacobian: SparsityPattern,
+    /// Structure of the lower triangle of the Lagrangian Hessian (`n × n`).
+    pub hessian: SparsityPattern,
+}
+
+/// Variable and constraint bounds.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct NlpBounds {
+    /// Lower variable bounds (`n`), `-∞` allowed.
+    pub x_lower: Vec<f64>,
+    /// Upper variable bounds (`n`), `+∞` allowed.
+    pub x_upper: Vec<f64>,
+    /// Lower constraint bounds (`m`), `-∞` allowed.
+    pub g_lower: Vec<f64>,
+    /// Upper constraint bounds (`m`), `+∞` allowed.
+    pub g_upper: Vec<f64>,
+}
+
+impl NlpBounds {
+    /// Bounds of the right sizes, all infinite.
+    pub fn unbounded(n: usize, m: usize) -> Self {
+        Self {
+            x_lower: vec![f64::NEG_INFINITY; n],
+            x_upper: vec![f64::INFINITY; n],
+            g_lower: vec![f64::NEG_INFINITY; m],
+            g_upper: vec![f64::INFINITY; m],
+        }
+    }
+}
+
+/// A primal(-dual) point: the start of a solve, or a warm start.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Iterate {
+    /// Primal variables (`n`).
+    pub x: Vec<f64>,
+    /// Constraint multipliers (`m`), if known.
+    pub lambda: Option<Vec<f64>>,
+    /// Multipliers of the lower variable bounds (`n`, ≥ 0), if known.
+    pub z_lower: Option<Vec<f64>>,
+    /// Multipliers of the upper variable bounds (`n`, ≥ 0), if known.
+    pub z_upper: Option<Vec<f64>>,
+}
+
+impl Iterate {
+    /// A primal-only point.
+    pub fn primal(x: Vec<f64>) -> Self {
+        Self {
+            x,
+            ..Self::default()
+        }
+    }
+}
+
+/// What the Hessian of the Lagrangian is wanted with.
+#[derive(Debug, Clone, Copy)]
+pub struct HessianRequest<'a> {
+    /// Objective factor `σ`.
+    pub objective_factor: f64,
+    /// Constraint multipliers `λ` (`m`).
+    pub lambda: &'a [f64],
+}
+
+/// Which quantities [`Nlp::eval`] must compute at a point.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct EvalRequest<'a> {
+    /// Objective value `f(x)`.
+    pub objective: bool,
+    /// Objective gradient `∇f(x)`.
+    pub gradient: bool,
+    /// Constraint values `g(x)`.
+    pub constraints: bool,
+    /// Constraint Jacobian values.
+    pub jacobian: bool,
+    /// Lagrangian Hessian values (lower triangle), if wanted.
+    pub hessian: Option<HessianRequest<'a>>,
+}
+
+impl EvalRequest<'_> {
+    /// Values only: objective and constraints.
+    pub fn values() -> Self {
+        Self {
+            objective: true,
+            constraints: true,
+            ..Self::default()
+        }
+    }
+
+    /// Values and first derivatives.
+    pub fn first_order() -> Self {
+        Self {
+            objective: true,
+            gradient: true,
+            constraints: true,
+            jacobian: true,
+            hessian: None,
+        }
+    }
+}
+
+/// Buffers that [`Nlp::eval`] fills; allocated once per problem and reused.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct EvalOutput {
+    /// Objective value.
+    pub objective: f64,
+    /// Objective gradient (`n`).
+    pub gradient: Vec<f64>,
+    /// Constraint values (`m`).
+    pub constraints: Vec<f64>,
+    /// Jacobian values, in the order of [`NlpDims::jacobian`].
+    pub jacobian: Vec<f64>,
+    /// Hessian values (lower triangle), in the order of [`NlpDims::hessian`].
+    pub hessian: Vec<f64>,
+}
+
+impl EvalOutput {
+    /// Buffers sized for `dims`, zero-filled.
+    pub fn new(dims: &NlpDims) -> Self {
+        Self {
+            objective: 0.0,
+            gradient: vec![0.0; dims.n],
+            constraints: vec![0.0; dims.m],
+            jacobian: vec![0.0; dims.jacobian.nnz()],
+            hessian: vec![0.0; dims.hessian.nnz()],
+        }
+    }
+}
+
+/// A failed evaluation: which term, what went wrong.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum EvalError {
+    /// A term produced NaN or ±∞.
+    #[error("term `{term}` produced a non-finite {quantity} at x = {x:?}")]
+    NonFinite {
+        /// Name of the offending term.
+        term: String,
+        /// Which quantity: "value", "gradient", "jacobian", "hessian".
+        quantity: String,
+        /// The point it was evaluated at.
+        x: Vec<f64>,
+    },
+    /// The point has the wrong length.
+    #[error("point has length {got}, the problem has {expected} variables")]
+    WrongLength {
+        /// Expected length.
+        expected: usize,
+        /// Actual length.
+        got: usize,
+    },
+    /// A user-defined evaluation failed for its own reason.
+    #[error("term `{term}` failed: {message}")]
+    User {
+        /// Name of the offending term.
+        term: String,
+        /// The user's explanation.
+        message: String,
+    },
+}
+
+/// A nonlinear program as the solvers see it.
+pub trait Nlp {
+    /// Sizes and sparsity; called once per solve.
+    fn dims(&self) -> NlpDims;
+
+    /// Fills the bounds; `out`'s vectors are resized by the callee.
+    fn bounds(&self, out: &mut NlpBounds);
+
+    /// Fills the starting point (and optional multipliers).
+    fn initial_point(&self, out: &mut Iterate);
+
+    /// Evaluates what `request` asks for at `x` into `out`.
+    ///
+    /// # Errors
+    /// An [`EvalError`] naming the term when a value is not finite or a user
+    /// function fails; `out` is then unspecified.
+    fn eval(
+        &mut self,
+        x: &[f64],
+        request: &EvalRequest<'_>,
+        out: &mut EvalOutput,
+    ) -> Result<(), EvalError>;
+}
