@@ -15,8 +15,14 @@
 //!
 //! Sizes: `n` variables, `m` constraints throughout.
 
+pub mod linalg;
+pub mod model;
+pub mod nl;
 pub mod nlp;
+pub mod problems;
 pub mod solution;
+pub mod solvers;
+pub mod transcription;
 
 pub use nlp::{
     EvalError, EvalOutput, EvalRequest, HessianRequest, Iterate, Nlp, NlpBounds, NlpDims,

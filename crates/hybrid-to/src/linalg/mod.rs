@@ -1,0 +1,1 @@
+//! Sparse symmetric linear algebra for the KKT systems of the solvers.

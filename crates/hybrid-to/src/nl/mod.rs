@@ -1,0 +1,1 @@
+//! Reading AMPL `.nl` files and writing `.sol` files.

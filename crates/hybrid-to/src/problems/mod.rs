@@ -1,0 +1,1 @@
+//! Ready-made problems: standard test sets and scalable benchmark problems.

@@ -1,0 +1,1 @@
+//! Line-search sequential quadratic programming with real-time iterations.
