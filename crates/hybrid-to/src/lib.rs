@@ -15,6 +15,7 @@
 //!
 //! Sizes: `n` variables, `m` constraints throughout.
 
+pub mod derivative_check;
 pub mod linalg;
 pub mod model;
 pub mod nl;
@@ -28,4 +29,4 @@ pub use nlp::{
     EvalError, EvalOutput, EvalRequest, HessianRequest, Iterate, Nlp, NlpBounds, NlpDims,
     SparsityPattern,
 };
-pub use solution::{KktErrors, SolveStatus, Solution, Timings};
+pub use solution::{KktErrors, Solution, SolveStatus, Timings};

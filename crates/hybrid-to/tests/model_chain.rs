@@ -1,0 +1,51 @@
+//! The hanging chain built with the model: sizes, sparsity, derivatives.
+use hybrid_to::derivative_check::{check_derivatives, DerivativeCheckSettings};
+use hybrid_to::problems::hanging_chain;
+use hybrid_to::{EvalOutput, EvalRequest, Iterate, Nlp, NlpBounds};
+
+#[test]
+fn chain_sizes_and_structure() {
+    let n_seg = 20;
+    let chain = hanging_chain(n_seg).expect("chain");
+    let dims = chain.dims();
+    assert_eq!(dims.n, 4 * (n_seg + 1));
+    assert_eq!(dims.m, 3 * n_seg + 5);
+    // Each segment row: x1 defect reads 4 vars, x2 defect 6, x3 defect 4; boundaries 1.
+    assert_eq!(dims.jacobian.nnz(), n_seg * (4 + 6 + 4) + 5);
+    // Hessian: only x2 and x3 defects are nonlinear: per node u_j² diagonal,
+    // (x1_j, u_j) cross term.
+    assert_eq!(dims.hessian.nnz(), 2 * (n_seg + 1));
+    for (&r, &c) in dims.hessian.rows.iter().zip(&dims.hessian.cols) {
+        assert!(r >= c, "lower triangle");
+    }
+    let mut bounds = NlpBounds::default();
+    chain.bounds(&mut bounds);
+    assert_eq!(bounds.g_lower, bounds.g_upper);
+    assert_eq!(bounds.g_lower[3 * n_seg + 4], 4.0);
+}
+
+#[test]
+fn chain_derivatives_match_finite_differences() {
+    let mut chain = hanging_chain(15).expect("chain");
+    let mut start = Iterate::default();
+    chain.initial_point(&mut start);
+    let report = check_derivatives(&mut chain, &start.x, &DerivativeCheckSettings::default())
+        .expect("check");
+    assert!(report.passed, "{report:#?}");
+}
+
+#[test]
+fn chain_start_satisfies_x1_boundary() {
+    let mut chain = hanging_chain(10).expect("chain");
+    let dims = chain.dims();
+    let mut start = Iterate::default();
+    chain.initial_point(&mut start);
+    let mut out = EvalOutput::new(&dims);
+    chain
+        .eval(&start.x, &EvalRequest::values(), &mut out)
+        .expect("eval");
+    // x1(0) = a at the standard start: the first boundary row is satisfied.
+    assert!((out.constraints[30] - 1.0).abs() < 1e-14);
+    // Objective is x2_N.
+    assert!((out.objective - start.x[3 * 11 - 1]).abs() < 1e-14);
+}
