@@ -117,7 +117,7 @@ impl ImpulseAnalysisSetup {
         }
         let half = 0.5 * self.size.x;
         for &s in &self.location_offsets_m {
-            if !(s.abs() <= half) {
+            if s.is_nan() || s.abs() > half {
                 return Err(ImpactError::ParameterOutOfRange {
                     name: "location offset (m)",
                     value: s,

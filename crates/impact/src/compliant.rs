@@ -39,18 +39,35 @@
 //! dΛ_t/dθ = −a / η    da/dθ = ḋ / (2η)
 //! ```
 //!
-//! which are regular everywhere (and linear while sticking). They are
-//! integrated by classical fourth-order Runge–Kutta with a fixed step
-//! `h = (π/2)/(ω N)`, where `ω = √(λ_max(K)/2) · max(1, 1/η₀)` is the fastest
-//! spring frequency in `θ` and `N` =
-//! [`CompliantSettings::steps_per_quarter_period`]; a quarter period is the
-//! duration of a decoupled compression, so `N` is the number of steps per
-//! compression. Each switch (stick↔slip, compression→restitution, end of
-//! impact) is located exactly to round-off: when a step crosses an event
-//! function, the crossing sub-step is found by the Illinois (modified regula
-//! falsi) method on the Runge–Kutta map and the integration restarts there
-//! in the new mode. While slipping, `a` is projected back onto the cone
-//! `|a| = μηy` after each step.
+//! which are regular everywhere (and linear while sticking).
+//!
+//! *Sticking*: the six equations are integrated by classical fourth-order
+//! Runge–Kutta with a fixed step `h = (π/2)/(ω N)`, where
+//! `ω = √(λ_max(K)/2) · max(1, 1/η₀)` is the fastest spring frequency in `θ`
+//! and `N` = [`CompliantSettings::steps_per_quarter_period`]; a quarter period
+//! is the length of a decoupled compression, so `N` is about the number of
+//! steps per compression.
+//!
+//! *Slipping*: `a` is algebraic, `a = μηy â`. Its direction obeys
+//! `dδ/dθ = −k sin δ` with `δ` the angle between `â` and `v_t` and
+//! `k = |v_t|/(2η|a|)`, which is stiff when the deformation is small and the
+//! sliding fast (`k h ≫ 1`; explicit integration explodes there). Each
+//! Runge–Kutta stage therefore takes `â` from the closed-form solution
+//! `δ = 2 atan(tan(δ₀/2) e^{−x}) − Δψ (1 − e^{−x})/x`, `x = ∫k dθ`
+//! (trapezoid), `Δψ` the turn of `v_t` since the step start, which is exact
+//! without turning and for small `δ` under uniform turning, and tends to the
+//! frozen direction (`k → 0`) and the quasi-steady lag `δ = −ψ'/k`
+//! (`k → ∞`); `Λ_z`, `y`, `Λ_t` advance by the same Runge–Kutta step.
+//!
+//! *Switches* (stick↔slip, compression→restitution, end of impact) are
+//! located to round-off: when a step crosses an event function, the crossing
+//! sub-step is found by the Illinois (modified regula falsi) method on the
+//! one-step map and the integration restarts there in the new regime.
+//!
+//! Accuracy: halving `h` changes the impulse by ~1e-8 relative at the default
+//! `N = 32` for sticking and planar slipping impacts (fourth order) and by
+//! < 1e-4 where the slip direction turns (first order in the turning part);
+//! see the `convergence` integration test.
 
 use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
@@ -78,7 +95,7 @@ pub struct CompliantSettings {
 impl Default for CompliantSettings {
     fn default() -> Self {
         Self {
-            steps_per_quarter_period: 32,
+            steps_per_quarter_period: 64,
             max_steps: 100_000,
             record_trace: true,
         }
@@ -133,6 +150,8 @@ struct State {
     y: f64,
     /// Signed square roots of the tangential spring energies.
     a: Vector2<f64>,
+    /// Unit direction of `a` while slipping (there `a = μηy · dir`).
+    dir: Vector2<f64>,
 }
 
 impl State {
@@ -141,6 +160,7 @@ impl State {
             lambda: self.lambda + d.lambda * h,
             y: self.y + d.y * h,
             a: self.a + d.a * h,
+            dir: self.dir,
         }
     }
 }
@@ -182,81 +202,150 @@ impl Problem {
         self.v0 + self.k * s.lambda
     }
 
-    /// Direction of the tangential deformation; at zero deformation (start of
-    /// a slip) the direction of the tangential velocity it will follow.
-    fn slip_direction(a: &Vector2<f64>, vt: &Vector2<f64>) -> Vector2<f64> {
-        let na = a.norm();
-        if na > 1e-300 {
-            return a / na;
-        }
-        let nv = vt.norm();
-        if nv > 0.0 {
-            vt / nv
-        } else {
-            Vector2::zeros()
-        }
-    }
-
     fn derivative(&self, s: &State, regime: Regime) -> State {
         let v = self.velocity(s);
         let eta = self.eta(regime.phase);
-        let vt = Vector2::new(v.x, v.y);
-        let d_dot = match regime.mode {
-            SlipMode::Stick => vt,
-            SlipMode::Slip => {
-                if self.mu == 0.0 {
-                    Vector2::zeros()
-                } else {
-                    let dir = Self::slip_direction(&s.a, &vt);
-                    // μη² E_z' d̂ + (E − d̂d̂ᵀ) v_t with E_z' = −v_z.
-                    dir * (-self.mu * eta * eta * v.z) + (vt - dir * dir.dot(&vt))
-                }
-            }
+        let a_dot = match regime.mode {
+            // Sticking: the springs absorb the whole tangential velocity.
+            SlipMode::Stick => Vector2::new(v.x, v.y) / (2.0 * eta),
+            // Slipping: `a` is algebraic (see `rk4`); its rate is not used.
+            SlipMode::Slip => Vector2::zeros(),
         };
-        let a_dot = d_dot / (2.0 * eta);
         let lt_dot = -s.a / eta;
         State {
             lambda: Vector3::new(lt_dot.x, lt_dot.y, s.y),
             y: -0.5 * v.z,
             a: a_dot,
+            dir: s.dir,
         }
     }
 
     fn rk4(&self, s: &State, regime: Regime, h: f64) -> State {
+        let slip = regime.mode == SlipMode::Slip && self.mu > 0.0;
+        let k0 = if slip {
+            self.relaxation_rate(s, regime.phase)
+        } else {
+            0.0
+        };
+        // While slipping, `a` lies on the cone with its direction relaxed
+        // from the step start (see `relaxed_direction`).
+        let stage = |t: f64, d: &State| {
+            let mut st = s.axpy(t, d);
+            if slip {
+                st.dir = self.relaxed_direction(s, k0, &st, t, regime.phase);
+                st.a = st.dir * self.cone_radius(st.y, regime.phase);
+            }
+            st
+        };
         let k1 = self.derivative(s, regime);
-        let k2 = self.derivative(&s.axpy(0.5 * h, &k1), regime);
-        let k3 = self.derivative(&s.axpy(0.5 * h, &k2), regime);
-        let k4 = self.derivative(&s.axpy(h, &k3), regime);
+        let k2 = self.derivative(&stage(0.5 * h, &k1), regime);
+        let k3 = self.derivative(&stage(0.5 * h, &k2), regime);
+        let k4 = self.derivative(&stage(h, &k3), regime);
         let mut out = State {
             lambda: s.lambda
                 + (k1.lambda + k2.lambda * 2.0 + k3.lambda * 2.0 + k4.lambda) * (h / 6.0),
             y: s.y + (k1.y + 2.0 * k2.y + 2.0 * k3.y + k4.y) * (h / 6.0),
             a: s.a + (k1.a + k2.a * 2.0 + k3.a * 2.0 + k4.a) * (h / 6.0),
+            dir: s.dir,
         };
-        if regime.mode == SlipMode::Slip {
-            self.project_on_cone(&mut out, regime.phase);
+        if slip {
+            out.dir = self.relaxed_direction(s, k0, &out, h, regime.phase);
+            out.a = out.dir * self.cone_radius(out.y, regime.phase);
+        } else if regime.mode == SlipMode::Slip {
+            out.a = Vector2::zeros();
         }
         out
     }
 
-    /// While slipping the deformation lies on the cone `|a| = μηy`.
+    /// Cone radius `μηy` of `|a|`.
+    fn cone_radius(&self, y: f64, phase: ImpactPhase) -> f64 {
+        self.mu * self.eta(phase) * y.max(0.0)
+    }
+
+    /// Rate `k = |v_t| / (2η|a|)` at which the slip direction turns towards
+    /// the tangential velocity (`dδ/dθ = −k sin δ` for the angle `δ` between
+    /// them, the across-cone part of the slip law). Infinite at zero cone.
+    fn relaxation_rate(&self, s: &State, phase: ImpactPhase) -> f64 {
+        let v = self.velocity(s);
+        let radius = 2.0 * self.eta(phase) * self.cone_radius(s.y, phase);
+        if radius > 0.0 {
+            Vector2::new(v.x, v.y).norm() / radius
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// Slip direction at `stage`, `t` after `start`. The angle `δ = φ − ψ`
+    /// between the deformation direction `φ` and the tangential velocity
+    /// direction `ψ` obeys `δ' = −k sin δ − ψ'`; over the (sub-)step we use
+    /// `δ(t) = 2 atan(tan(δ₀/2) e^{−x}) − Δψ (1 − e^{−x'})/x'` with
+    /// `x = ∫k dθ` (trapezoid), `x' = k(t) t` and `Δψ` the turn of the
+    /// velocity: exact for a
+    /// non-turning velocity, and for small `δ` with a uniformly turning one;
+    /// it gives the frozen direction as `k → 0` and the quasi-steady lag
+    /// `−ψ'/k` as `k → ∞`. (Explicit integration of this equation is unstable
+    /// when `k h ≫ 1`: small deformation, fast sliding.)
+    fn relaxed_direction(
+        &self,
+        start: &State,
+        k0: f64,
+        stage: &State,
+        t: f64,
+        phase: ImpactPhase,
+    ) -> Vector2<f64> {
+        let v = self.velocity(stage);
+        let vt = Vector2::new(v.x, v.y);
+        if vt.norm() == 0.0 || t <= 0.0 {
+            return start.dir;
+        }
+        let psi = vt.y.atan2(vt.x);
+        let v0 = self.velocity(start);
+        let psi0 = if v0.x == 0.0 && v0.y == 0.0 {
+            psi
+        } else {
+            v0.y.atan2(v0.x)
+        };
+        let delta0 = wrap_angle(start.dir.y.atan2(start.dir.x) - psi0);
+        let turn = wrap_angle(psi - psi0);
+        let k_stage = self.relaxation_rate(stage, phase);
+        let x = 0.5 * t * (k0 + k_stage);
+        let decay = if x.is_finite() { (-x).exp() } else { 0.0 };
+        // The lag term uses the local rate, so that it tends to the local
+        // quasi-steady lag −ψ'/k(t) in the stiff limit.
+        let xl = t * k_stage;
+        let phi1 = if !xl.is_finite() {
+            0.0
+        } else if xl > 1e-12 {
+            -(-xl).exp_m1() / xl
+        } else {
+            1.0
+        };
+        let delta = if turn.abs() <= std::f64::consts::FRAC_PI_2 {
+            2.0 * ((0.5 * delta0).tan() * decay).atan() - turn * phi1
+        } else {
+            // The velocity reversed through zero within the step: no steady
+            // turning to lag behind, relax towards the new direction.
+            2.0 * ((0.5 * wrap_angle(delta0 - turn)).tan() * decay).atan()
+        };
+        let (sn, cs) = (psi + delta).sin_cos();
+        Vector2::new(cs, sn)
+    }
+
+    /// Puts `a` on the cone `|a| = μηy` keeping its direction (when
+    /// slipping starts).
     fn project_on_cone(&self, s: &mut State, phase: ImpactPhase) {
-        let radius = self.mu * self.eta(phase) * s.y.max(0.0);
         let norm = s.a.norm();
         if norm > 1e-300 {
-            s.a *= radius / norm;
-        } else {
-            s.a = Vector2::zeros();
+            s.dir = s.a / norm;
         }
+        s.a = s.dir * self.cone_radius(s.y, phase);
     }
 
     /// Sliding-speed indicator `d̂·v_t − μη²E_z'` (> 0 while slipping).
     fn slip_indicator(&self, s: &State, phase: ImpactPhase) -> f64 {
         let v = self.velocity(s);
-        let vt = Vector2::new(v.x, v.y);
         let eta = self.eta(phase);
-        let dir = Self::slip_direction(&s.a, &vt);
-        dir.dot(&vt) + self.mu * eta * eta * v.z
+        s.dir.dot(&Vector2::new(v.x, v.y)) + self.mu * eta * eta * v.z
     }
 
     /// Event functions, each positive while the current regime holds.
@@ -373,6 +462,16 @@ pub fn solve_compliant(
     ))
 }
 
+/// Wraps an angle to (−π, π].
+fn wrap_angle(a: f64) -> f64 {
+    let w = (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+    if w <= -std::f64::consts::PI {
+        w + std::f64::consts::TAU
+    } else {
+        w
+    }
+}
+
 /// Runs the integration; returns the final impulse (contact frame) and the trace.
 fn integrate(
     p: &Problem,
@@ -382,10 +481,16 @@ fn integrate(
     let omega = (0.5 * lambda_max).sqrt() * (1.0 / p.eta0).max(1.0);
     let h = std::f64::consts::FRAC_PI_2 / omega / settings.steps_per_quarter_period as f64;
 
+    let vt0 = Vector2::new(p.v0.x, p.v0.y);
     let mut s = State {
         lambda: Vector3::zeros(),
         y: 0.0,
         a: Vector2::zeros(),
+        dir: if vt0.norm() > 0.0 {
+            vt0.normalize()
+        } else {
+            Vector2::x()
+        },
     };
     let mut regime = Regime {
         phase: ImpactPhase::Compression,
