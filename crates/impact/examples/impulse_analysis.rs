@@ -113,45 +113,58 @@ fn parse_out_dir() -> Result<PathBuf> {
     Ok(out)
 }
 
-fn plot_inclination(path: &Path, rows: &[InclinationRow]) -> Result<()> {
-    let root = SVGBackend::new(path, (720, 440)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let ymax = rows.iter().map(|r| r.total_ns).fold(0.0, f64::max) * 1.1;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "Fig. 8(1): impulse vs contact inclination (2 m/s)",
-            ("sans-serif", 18),
-        )
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(56)
-        .build_cartesian_2d(180.0..90.0, 0.0..ymax)?;
-    chart
-        .configure_mesh()
-        .x_desc("inclination [deg]")
-        .y_desc("impulse [N s]")
-        .draw()?;
-    let series = [
-        (
-            "normal",
-            BLUE,
-            rows.iter()
-                .map(|r| (r.angle_deg, r.normal_ns))
-                .collect::<Vec<_>>(),
-        ),
+/// One named polyline of a figure.
+type Series = (&'static str, RGBColor, Vec<(f64, f64)>);
+
+/// Normal, tangential and total impulse against `x` for each row.
+fn impulse_series<T>(
+    rows: &[T],
+    x: impl Fn(&T) -> f64,
+    n: impl Fn(&T) -> f64,
+    t: impl Fn(&T) -> f64,
+    tot: impl Fn(&T) -> f64,
+) -> Vec<Series> {
+    vec![
+        ("normal", BLUE, rows.iter().map(|r| (x(r), n(r))).collect()),
         (
             "tangential",
             RED,
-            rows.iter()
-                .map(|r| (r.angle_deg, r.tangential_ns))
-                .collect(),
+            rows.iter().map(|r| (x(r), t(r))).collect(),
         ),
         (
             "total",
             BLACK,
-            rows.iter().map(|r| (r.angle_deg, r.total_ns)).collect(),
+            rows.iter().map(|r| (x(r), tot(r))).collect(),
         ),
-    ];
+    ]
+}
+
+/// Draws `series` (lines with markers and a legend) into an SVG at `path`.
+fn draw_chart(
+    path: &Path,
+    caption: &str,
+    x_range: (f64, f64),
+    x_desc: &str,
+    series: Vec<Series>,
+) -> Result<()> {
+    let root = SVGBackend::new(path, (720, 440)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let ymax = series
+        .iter()
+        .flat_map(|s| s.2.iter().map(|p| p.1))
+        .fold(1e-6, f64::max)
+        * 1.15;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(caption, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(56)
+        .build_cartesian_2d(x_range.0..x_range.1, 0.0..ymax)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc("impulse [N s]")
+        .draw()?;
     for (label, color, pts) in series {
         chart
             .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))?
@@ -170,15 +183,24 @@ fn plot_inclination(path: &Path, rows: &[InclinationRow]) -> Result<()> {
     Ok(())
 }
 
+fn plot_inclination(path: &Path, rows: &[InclinationRow]) -> Result<()> {
+    let series = impulse_series(
+        rows,
+        |r| r.angle_deg,
+        |r| r.normal_ns,
+        |r| r.tangential_ns,
+        |r| r.total_ns,
+    );
+    draw_chart(
+        path,
+        "Fig. 8(1): impulse vs contact inclination (2 m/s)",
+        (180.0, 90.0),
+        "inclination [deg]",
+        series,
+    )
+}
+
 fn plot_location(path: &Path, rows: &[LocationRow], omega: f64) -> Result<()> {
-    let root = SVGBackend::new(path, (720, 440)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let ymax = rows
-        .iter()
-        .map(|r| r.total_ns)
-        .fold(0.0, f64::max)
-        .max(1e-6)
-        * 1.15;
     let xmax = rows
         .iter()
         .map(|r| r.offset_m.abs())
@@ -189,50 +211,18 @@ fn plot_location(path: &Path, rows: &[LocationRow], omega: f64) -> Result<()> {
         "Fig. 8({}): impulse vs contact location, omega = {omega:+.1} rad/s",
         if omega > 0.0 { 2 } else { 3 }
     );
-    let mut chart = ChartBuilder::on(&root)
-        .caption(caption, ("sans-serif", 18))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(56)
-        .build_cartesian_2d(-xmax..xmax, 0.0..ymax)?;
-    chart
-        .configure_mesh()
-        .x_desc("contact offset from face centre [m]")
-        .y_desc("impulse [N s]")
-        .draw()?;
-    let series = [
-        (
-            "normal",
-            BLUE,
-            rows.iter()
-                .map(|r| (r.offset_m, r.normal_ns))
-                .collect::<Vec<_>>(),
-        ),
-        (
-            "tangential",
-            RED,
-            rows.iter().map(|r| (r.offset_m, r.tangential_ns)).collect(),
-        ),
-        (
-            "total",
-            BLACK,
-            rows.iter().map(|r| (r.offset_m, r.total_ns)).collect(),
-        ),
-    ];
-    for (label, color, pts) in series {
-        chart
-            .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))?
-            .label(label)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-            });
-        chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 3, color.filled())))?;
-    }
-    chart
-        .configure_series_labels()
-        .border_style(BLACK)
-        .background_style(WHITE)
-        .draw()?;
-    root.present()?;
-    Ok(())
+    let series = impulse_series(
+        rows,
+        |r| r.offset_m,
+        |r| r.normal_ns,
+        |r| r.tangential_ns,
+        |r| r.total_ns,
+    );
+    draw_chart(
+        path,
+        &caption,
+        (-xmax, xmax),
+        "contact offset from face centre [m]",
+        series,
+    )
 }

@@ -75,14 +75,14 @@ proptest! {
 
     #[test]
     fn plastic_sticking_central_contact_stops_the_contact_point(
-        b in body(), n in unit_vector(), v in vector(3.0), w in vector(3.0),
+        b in body(), n in unit_vector(), v in vector(3.0), approach in 0.05..3.0_f64, w in vector(3.0),
     ) {
         // Contact at the centre of mass: K = E/m, tangential and normal
         // springs oscillate in step for η₀ = 1, so with e = 0 and μ large
         // the contact point ends at rest.
         let frame = ContactFrame::from_normal(n).expect("frame");
+        let v = v - n * (n.dot(&v) + approach);
         let kin = CollisionKinematics::new(b, Vector3::zeros(), frame, v, w).expect("kinematics");
-        prop_assume!(kin.normal_velocity() < -0.05);
         // Sticking from the start: |v_t| < μη₀²|v_n| (here with margin).
         let c = kin.relative_contact_velocity();
         prop_assume!(c.x.hypot(c.y) < 25.0 * -c.z);
