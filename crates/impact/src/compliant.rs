@@ -537,6 +537,7 @@ fn integrate(
         }
         match event {
             Event::ImpactEnds => {
+                tracing::trace!(lambda_z = s.lambda.z, "compliant impact finished");
                 s.y = 0.0;
                 record(&mut trace, p, &s, regime);
                 return Ok((s.lambda, trace));
@@ -558,6 +559,11 @@ fn integrate(
         }
         record(&mut trace, p, &s, regime);
     }
+    tracing::debug!(
+        max_steps = settings.max_steps,
+        lambda_z = s.lambda.z,
+        "compliant impact hit its step limit"
+    );
     Err(ImpactError::StepLimit {
         max_steps: settings.max_steps,
     })
