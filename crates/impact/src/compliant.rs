@@ -165,6 +165,19 @@ impl State {
     }
 }
 
+/// Slip-direction data at the start of a step (see `relaxed_direction`).
+#[derive(Debug, Clone, Copy, Default)]
+struct SlipStart {
+    /// Relaxation rate at the step start.
+    k0: f64,
+    /// Direction of the tangential velocity at the step start, if non-zero.
+    psi0: Option<f64>,
+    /// Angle from that velocity to the deformation direction.
+    delta0: f64,
+    /// Deformation direction at the step start.
+    dir: Vector2<f64>,
+}
+
 /// The fixed data of one impact.
 struct Problem {
     k: Matrix3<f64>,
@@ -222,17 +235,17 @@ impl Problem {
 
     fn rk4(&self, s: &State, regime: Regime, h: f64) -> State {
         let slip = regime.mode == SlipMode::Slip && self.mu > 0.0;
-        let k0 = if slip {
-            self.relaxation_rate(s, regime.phase)
+        let start = if slip {
+            self.slip_start(s, regime.phase)
         } else {
-            0.0
+            SlipStart::default()
         };
         // While slipping, `a` lies on the cone with its direction relaxed
         // from the step start (see `relaxed_direction`).
         let stage = |t: f64, d: &State| {
             let mut st = s.axpy(t, d);
             if slip {
-                st.dir = self.relaxed_direction(s, k0, &st, t, regime.phase);
+                st.dir = self.relaxed_direction(&start, &st, t, regime.phase);
                 st.a = st.dir * self.cone_radius(st.y, regime.phase);
             }
             st
@@ -249,7 +262,7 @@ impl Problem {
             dir: s.dir,
         };
         if slip {
-            out.dir = self.relaxed_direction(s, k0, &out, h, regime.phase);
+            out.dir = self.relaxed_direction(&start, &out, h, regime.phase);
             out.a = out.dir * self.cone_radius(out.y, regime.phase);
         } else if regime.mode == SlipMode::Slip {
             out.a = Vector2::zeros();
@@ -275,6 +288,18 @@ impl Problem {
         }
     }
 
+    /// Step-start quantities of the slip-direction relaxation.
+    fn slip_start(&self, s: &State, phase: ImpactPhase) -> SlipStart {
+        let v = self.velocity(s);
+        let psi0 = (v.x != 0.0 || v.y != 0.0).then(|| v.y.atan2(v.x));
+        SlipStart {
+            k0: self.relaxation_rate(s, phase),
+            psi0,
+            delta0: psi0.map_or(0.0, |p| wrap_angle(s.dir.y.atan2(s.dir.x) - p)),
+            dir: s.dir,
+        }
+    }
+
     /// Slip direction at `stage`, `t` after `start`. The angle `δ = φ − ψ`
     /// between the deformation direction `φ` and the tangential velocity
     /// direction `ψ` obeys `δ' = −k sin δ − ψ'`; over the (sub-)step we use
@@ -287,8 +312,7 @@ impl Problem {
     /// when `k h ≫ 1`: small deformation, fast sliding.)
     fn relaxed_direction(
         &self,
-        start: &State,
-        k0: f64,
+        start: &SlipStart,
         stage: &State,
         t: f64,
         phase: ImpactPhase,
@@ -299,16 +323,13 @@ impl Problem {
             return start.dir;
         }
         let psi = vt.y.atan2(vt.x);
-        let v0 = self.velocity(start);
-        let psi0 = if v0.x == 0.0 && v0.y == 0.0 {
-            psi
-        } else {
-            v0.y.atan2(v0.x)
+        let (psi0, delta0) = match start.psi0 {
+            Some(psi0) => (psi0, start.delta0),
+            None => (psi, wrap_angle(start.dir.y.atan2(start.dir.x) - psi)),
         };
-        let delta0 = wrap_angle(start.dir.y.atan2(start.dir.x) - psi0);
         let turn = wrap_angle(psi - psi0);
         let k_stage = self.relaxation_rate(stage, phase);
-        let x = 0.5 * t * (k0 + k_stage);
+        let x = 0.5 * t * (start.k0 + k_stage);
         let decay = if x.is_finite() { (-x).exp() } else { 0.0 };
         // The lag term uses the local rate, so that it tends to the local
         // quasi-steady lag −ψ'/k(t) in the stiff limit.
@@ -321,7 +342,12 @@ impl Problem {
             1.0
         };
         let delta = if turn.abs() <= std::f64::consts::FRAC_PI_2 {
-            2.0 * ((0.5 * delta0).tan() * decay).atan() - turn * phi1
+            let relaxed = if decay == 0.0 {
+                0.0
+            } else {
+                2.0 * ((0.5 * delta0).tan() * decay).atan()
+            };
+            relaxed - turn * phi1
         } else {
             // The velocity reversed through zero within the step: no steady
             // turning to lag behind, relax towards the new direction.
@@ -420,7 +446,7 @@ impl Problem {
                 }
                 side = 1;
             }
-            if hi - lo <= 1e-15 * h || g == 0.0 {
+            if hi - lo <= 1e-13 * h || g == 0.0 {
                 break;
             }
         }
