@@ -1,0 +1,613 @@
+//! Energy-based 3D impact model with tangential compliance (Jia 2013;
+//! paper Sec. III-B and Appendix A, eqs. 30–46).
+//!
+//! # Model
+//! The contact is three virtual springs: a normal one (stiffness `K_n`) and two
+//! tangential ones along `x̂ = t₁`, `ŷ = t₂` (stiffness `K_t`), with
+//! `η₀² = K_n / K_t`. Their energies are `E_z` and `E_x`, `E_y` (eq. 34). The
+//! relative contact velocity is linear in the accumulated impulse,
+//! `v(Λ) = v⁻ + K Λ` (collision matrix `K`, contact frame). With the normal
+//! impulse `Λ_z` as the independent variable (eqs. 35–38):
+//!
+//! ```text
+//! dE_z/dΛ_z = −v_z                                  (38)
+//! dΛ_x/dΛ_z = −σ_x/η · √(E_x/E_z)   (and y alike)     (36–37)
+//! ```
+//!
+//! and the tangential spring deformation rate `ḋ = (u̇, ẇ)` is
+//! * stick (`E_x + E_y < μ²η²E_z`, eq. 40): `ḋ = v_t`;
+//! * slip (on the cone): `ḋ = μη² E_z' d̂ + (E₂ − d̂d̂ᵀ) v_t`, the vector form of
+//!   eqs. 41–42 (the deformation grows with the cone and turns with the
+//!   tangential velocity's component across it).
+//!
+//! Stick switches to slip when `E_x + E_y` reaches `μ²η²E_z`; slip switches to
+//! stick when the sliding velocity `v_t − ḋ = (d̂·v_t − μη²E_z') d̂` reaches
+//! zero. Compression ends when `v_z = 0`; there the normal stiffness becomes
+//! `K_n/e²`, so `E_z ← e²E_z`, `η = η₀/e` (energetic restitution), and the
+//! impact ends when `E_z` returns to zero. Energy left in the tangential
+//! springs at that instant is lost. Post-impact velocities follow eq. 46.
+//!
+//! # Numerical scheme
+//! The right-hand sides in `Λ_z` carry a factor `1/√E_z`, singular at the
+//! first and last instant of the impact. We therefore advance `Λ_z` with steps
+//! proportional to `√E_z`: with `y = √E_z` and `a = (√E_x σ_x, √E_y σ_y)`
+//! (so `|a|² = E_x + E_y`) and a parameter `θ` with `dΛ_z = y dθ`
+//! (a Sundman reparametrisation, proportional to time) the equations become
+//!
+//! ```text
+//! dΛ_z/dθ = y         dy/dθ = −v_z / 2
+//! dΛ_t/dθ = −a / η    da/dθ = ḋ / (2η)
+//! ```
+//!
+//! which are regular everywhere (and linear while sticking).
+//!
+//! *Sticking*: the six equations are integrated by classical fourth-order
+//! Runge–Kutta with a fixed step `h = (π/2)/(ω N)`, where
+//! `ω = √(λ_max(K)/2) · max(1, 1/η₀)` is the fastest spring frequency in `θ`
+//! and `N` = [`CompliantSettings::steps_per_quarter_period`]; a quarter period
+//! is the length of a decoupled compression, so `N` is about the number of
+//! steps per compression.
+//!
+//! *Slipping*: `a` is algebraic, `a = μηy â`. Its direction obeys
+//! `dδ/dθ = −k sin δ` with `δ` the angle between `â` and `v_t` and
+//! `k = |v_t|/(2η|a|)`, which is stiff when the deformation is small and the
+//! sliding fast (`k h ≫ 1`; explicit integration explodes there). Each
+//! Runge–Kutta stage therefore takes `â` from the closed-form solution
+//! `δ = 2 atan(tan(δ₀/2) e^{−x}) − Δψ (1 − e^{−x})/x`, `x = ∫k dθ`
+//! (trapezoid), `Δψ` the turn of `v_t` since the step start, which is exact
+//! without turning and for small `δ` under uniform turning, and tends to the
+//! frozen direction (`k → 0`) and the quasi-steady lag `δ = −ψ'/k`
+//! (`k → ∞`); `Λ_z`, `y`, `Λ_t` advance by the same Runge–Kutta step.
+//!
+//! *Switches* (stick↔slip, compression→restitution, end of impact) are
+//! located to round-off: when a step crosses an event function, the crossing
+//! sub-step is found by the Illinois (modified regula falsi) method on the
+//! one-step map and the integration restarts there in the new regime.
+//!
+//! Accuracy: halving `h` changes the impulse by ~1e-8 relative at the default
+//! `N = 32` for sticking and planar slipping impacts (fourth order) and by
+//! < 1e-4 where the slip direction turns (first order in the turning part);
+//! see the `convergence` integration test.
+
+use nalgebra::{Matrix3, Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::ImpactError;
+use crate::kinematics::CollisionKinematics;
+use crate::material::ContactMaterial;
+use crate::outcome::{ImpactOutcome, ImpactPhase, ImpactTrace, ModelKind, SlipMode, TracePoint};
+
+/// Numerical settings of the compliant model.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub struct CompliantSettings {
+    /// Runge–Kutta steps per quarter period of the fastest virtual spring
+    /// (≈ steps per compression phase). ≥ 4. Default 32, at which halving the
+    /// step changes the impulse by far less than 1e-4 relative.
+    pub steps_per_quarter_period: usize,
+    /// Upper bound on the number of steps (including event sub-steps) before
+    /// [`ImpactError::StepLimit`]. Default 100 000.
+    pub max_steps: usize,
+    /// Record an [`ImpactTrace`] (one sample per step). Default `true`.
+    pub record_trace: bool,
+}
+
+impl Default for CompliantSettings {
+    fn default() -> Self {
+        Self {
+            steps_per_quarter_period: 64,
+            max_steps: 100_000,
+            record_trace: true,
+        }
+    }
+}
+
+impl CompliantSettings {
+    /// The same settings with another step count per quarter period.
+    #[must_use]
+    pub fn with_steps_per_quarter_period(mut self, n: usize) -> Self {
+        self.steps_per_quarter_period = n;
+        self
+    }
+
+    /// The same settings with tracing switched on or off.
+    #[must_use]
+    pub fn with_trace(mut self, record: bool) -> Self {
+        self.record_trace = record;
+        self
+    }
+
+    /// Checks the ranges.
+    ///
+    /// # Errors
+    /// [`ImpactError::ParameterOutOfRange`] for fewer than 4 steps per
+    /// quarter period or a zero step budget.
+    pub fn validate(&self) -> Result<(), ImpactError> {
+        if self.steps_per_quarter_period < 4 {
+            return Err(ImpactError::ParameterOutOfRange {
+                name: "steps_per_quarter_period",
+                value: self.steps_per_quarter_period as f64,
+                range: ">= 4",
+            });
+        }
+        if self.max_steps == 0 {
+            return Err(ImpactError::ParameterOutOfRange {
+                name: "max_steps",
+                value: 0.0,
+                range: ">= 1",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Integration state in the regularised variables.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct State {
+    /// Accumulated impulse, contact frame `(x, y, z)`.
+    lambda: Vector3<f64>,
+    /// `√E_z`.
+    y: f64,
+    /// Signed square roots of the tangential spring energies.
+    a: Vector2<f64>,
+    /// Unit direction of `a` while slipping (there `a = μηy · dir`).
+    dir: Vector2<f64>,
+}
+
+impl State {
+    fn axpy(&self, h: f64, d: &State) -> State {
+        State {
+            lambda: self.lambda + d.lambda * h,
+            y: self.y + d.y * h,
+            a: self.a + d.a * h,
+            dir: self.dir,
+        }
+    }
+}
+
+/// Slip-direction data at the start of a step (see `relaxed_direction`).
+#[derive(Debug, Clone, Copy, Default)]
+struct SlipStart {
+    /// Relaxation rate at the step start.
+    k0: f64,
+    /// Direction of the tangential velocity at the step start, if non-zero.
+    psi0: Option<f64>,
+    /// Angle from that velocity to the deformation direction.
+    delta0: f64,
+    /// Deformation direction at the step start.
+    dir: Vector2<f64>,
+}
+
+/// The fixed data of one impact.
+struct Problem {
+    k: Matrix3<f64>,
+    v0: Vector3<f64>,
+    mu: f64,
+    eta0: f64,
+    e: f64,
+}
+
+/// Which regime the integration is in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Regime {
+    phase: ImpactPhase,
+    mode: SlipMode,
+}
+
+/// The switches the integrator watches for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Event {
+    CompressionEnds,
+    ImpactEnds,
+    StartsSlipping,
+    StartsSticking,
+}
+
+impl Problem {
+    fn eta(&self, phase: ImpactPhase) -> f64 {
+        match phase {
+            ImpactPhase::Compression => self.eta0,
+            ImpactPhase::Restitution => self.eta0 / self.e,
+        }
+    }
+
+    fn velocity(&self, s: &State) -> Vector3<f64> {
+        self.v0 + self.k * s.lambda
+    }
+
+    fn derivative(&self, s: &State, regime: Regime) -> State {
+        let v = self.velocity(s);
+        let eta = self.eta(regime.phase);
+        let a_dot = match regime.mode {
+            // Sticking: the springs absorb the whole tangential velocity.
+            SlipMode::Stick => Vector2::new(v.x, v.y) / (2.0 * eta),
+            // Slipping: `a` is algebraic (see `rk4`); its rate is not used.
+            SlipMode::Slip => Vector2::zeros(),
+        };
+        let lt_dot = -s.a / eta;
+        State {
+            lambda: Vector3::new(lt_dot.x, lt_dot.y, s.y),
+            y: -0.5 * v.z,
+            a: a_dot,
+            dir: s.dir,
+        }
+    }
+
+    fn rk4(&self, s: &State, regime: Regime, h: f64) -> State {
+        let slip = regime.mode == SlipMode::Slip && self.mu > 0.0;
+        let start = if slip {
+            self.slip_start(s, regime.phase)
+        } else {
+            SlipStart::default()
+        };
+        // While slipping, `a` lies on the cone with its direction relaxed
+        // from the step start (see `relaxed_direction`).
+        let stage = |t: f64, d: &State| {
+            let mut st = s.axpy(t, d);
+            if slip {
+                st.dir = self.relaxed_direction(&start, &st, t, regime.phase);
+                st.a = st.dir * self.cone_radius(st.y, regime.phase);
+            }
+            st
+        };
+        let k1 = self.derivative(s, regime);
+        let k2 = self.derivative(&stage(0.5 * h, &k1), regime);
+        let k3 = self.derivative(&stage(0.5 * h, &k2), regime);
+        let k4 = self.derivative(&stage(h, &k3), regime);
+        let mut out = State {
+            lambda: s.lambda
+                + (k1.lambda + k2.lambda * 2.0 + k3.lambda * 2.0 + k4.lambda) * (h / 6.0),
+            y: s.y + (k1.y + 2.0 * k2.y + 2.0 * k3.y + k4.y) * (h / 6.0),
+            a: s.a + (k1.a + k2.a * 2.0 + k3.a * 2.0 + k4.a) * (h / 6.0),
+            dir: s.dir,
+        };
+        if slip {
+            out.dir = self.relaxed_direction(&start, &out, h, regime.phase);
+            out.a = out.dir * self.cone_radius(out.y, regime.phase);
+        } else if regime.mode == SlipMode::Slip {
+            out.a = Vector2::zeros();
+        }
+        out
+    }
+
+    /// Cone radius `μηy` of `|a|`.
+    fn cone_radius(&self, y: f64, phase: ImpactPhase) -> f64 {
+        self.mu * self.eta(phase) * y.max(0.0)
+    }
+
+    /// Rate `k = |v_t| / (2η|a|)` at which the slip direction turns towards
+    /// the tangential velocity (`dδ/dθ = −k sin δ` for the angle `δ` between
+    /// them, the across-cone part of the slip law). Infinite at zero cone.
+    fn relaxation_rate(&self, s: &State, phase: ImpactPhase) -> f64 {
+        let v = self.velocity(s);
+        let radius = 2.0 * self.eta(phase) * self.cone_radius(s.y, phase);
+        if radius > 0.0 {
+            Vector2::new(v.x, v.y).norm() / radius
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// Step-start quantities of the slip-direction relaxation.
+    fn slip_start(&self, s: &State, phase: ImpactPhase) -> SlipStart {
+        let v = self.velocity(s);
+        let psi0 = (v.x != 0.0 || v.y != 0.0).then(|| v.y.atan2(v.x));
+        SlipStart {
+            k0: self.relaxation_rate(s, phase),
+            psi0,
+            delta0: psi0.map_or(0.0, |p| wrap_angle(s.dir.y.atan2(s.dir.x) - p)),
+            dir: s.dir,
+        }
+    }
+
+    /// Slip direction at `stage`, `t` after `start`. The angle `δ = φ − ψ`
+    /// between the deformation direction `φ` and the tangential velocity
+    /// direction `ψ` obeys `δ' = −k sin δ − ψ'`; over the (sub-)step we use
+    /// `δ(t) = 2 atan(tan(δ₀/2) e^{−x}) − Δψ (1 − e^{−x'})/x'` with
+    /// `x = ∫k dθ` (trapezoid), `x' = k(t) t` and `Δψ` the turn of the
+    /// velocity: exact for a
+    /// non-turning velocity, and for small `δ` with a uniformly turning one;
+    /// it gives the frozen direction as `k → 0` and the quasi-steady lag
+    /// `−ψ'/k` as `k → ∞`. (Explicit integration of this equation is unstable
+    /// when `k h ≫ 1`: small deformation, fast sliding.)
+    fn relaxed_direction(
+        &self,
+        start: &SlipStart,
+        stage: &State,
+        t: f64,
+        phase: ImpactPhase,
+    ) -> Vector2<f64> {
+        let v = self.velocity(stage);
+        let vt = Vector2::new(v.x, v.y);
+        if vt.norm() == 0.0 || t <= 0.0 {
+            return start.dir;
+        }
+        let psi = vt.y.atan2(vt.x);
+        let (psi0, delta0) = match start.psi0 {
+            Some(psi0) => (psi0, start.delta0),
+            None => (psi, wrap_angle(start.dir.y.atan2(start.dir.x) - psi)),
+        };
+        let turn = wrap_angle(psi - psi0);
+        let k_stage = self.relaxation_rate(stage, phase);
+        let x = 0.5 * t * (start.k0 + k_stage);
+        let decay = if x.is_finite() { (-x).exp() } else { 0.0 };
+        // The lag term uses the local rate, so that it tends to the local
+        // quasi-steady lag −ψ'/k(t) in the stiff limit.
+        let xl = t * k_stage;
+        let phi1 = if !xl.is_finite() {
+            0.0
+        } else if xl > 1e-12 {
+            -(-xl).exp_m1() / xl
+        } else {
+            1.0
+        };
+        let delta = if turn.abs() <= std::f64::consts::FRAC_PI_2 {
+            let relaxed = if decay == 0.0 {
+                0.0
+            } else {
+                2.0 * ((0.5 * delta0).tan() * decay).atan()
+            };
+            relaxed - turn * phi1
+        } else {
+            // The velocity reversed through zero within the step: no steady
+            // turning to lag behind, relax towards the new direction.
+            2.0 * ((0.5 * wrap_angle(delta0 - turn)).tan() * decay).atan()
+        };
+        let (sn, cs) = (psi + delta).sin_cos();
+        Vector2::new(cs, sn)
+    }
+
+    /// Puts `a` on the cone `|a| = μηy` keeping its direction (when
+    /// slipping starts).
+    fn project_on_cone(&self, s: &mut State, phase: ImpactPhase) {
+        let norm = s.a.norm();
+        if norm > 1e-300 {
+            s.dir = s.a / norm;
+        }
+        s.a = s.dir * self.cone_radius(s.y, phase);
+    }
+
+    /// Sliding-speed indicator `d̂·v_t − μη²E_z'` (> 0 while slipping).
+    fn slip_indicator(&self, s: &State, phase: ImpactPhase) -> f64 {
+        let v = self.velocity(s);
+        let eta = self.eta(phase);
+        s.dir.dot(&Vector2::new(v.x, v.y)) + self.mu * eta * eta * v.z
+    }
+
+    /// Event functions, each positive while the current regime holds.
+    fn event_value(&self, event: Event, s: &State, phase: ImpactPhase) -> f64 {
+        match event {
+            Event::CompressionEnds => -self.velocity(s).z,
+            Event::ImpactEnds => s.y,
+            Event::StartsSlipping => self.mu * self.eta(phase) * s.y - s.a.norm(),
+            Event::StartsSticking => self.slip_indicator(s, phase),
+        }
+    }
+
+    fn active_events(&self, regime: Regime) -> [Option<Event>; 2] {
+        let phase_event = match regime.phase {
+            ImpactPhase::Compression => Event::CompressionEnds,
+            ImpactPhase::Restitution => Event::ImpactEnds,
+        };
+        let mode_event = if self.mu == 0.0 {
+            None
+        } else {
+            Some(match regime.mode {
+                SlipMode::Stick => Event::StartsSlipping,
+                SlipMode::Slip => Event::StartsSticking,
+            })
+        };
+        [Some(phase_event), mode_event]
+    }
+
+    /// Initial tangential mode: with both springs starting at zero, the
+    /// contact sticks iff `|v_t| < μη₀²|v_z|` (the limit of eq. 40 as
+    /// `Λ_z → 0`).
+    fn initial_mode(&self) -> SlipMode {
+        let vt = Vector2::new(self.v0.x, self.v0.y).norm();
+        if self.mu > 0.0 && vt < self.mu * self.eta0 * self.eta0 * (-self.v0.z) {
+            SlipMode::Stick
+        } else {
+            SlipMode::Slip
+        }
+    }
+
+    /// Finds `τ ∈ (0, h]` with `g(rk4(s, τ)) = 0` given `g(s) > 0 ≥ g(rk4(s, h))`
+    /// by the Illinois method.
+    fn locate(&self, s: &State, regime: Regime, event: Event, h: f64, g0: f64, g1: f64) -> f64 {
+        let (mut lo, mut hi) = (0.0_f64, h);
+        let (mut glo, mut ghi) = (g0, g1);
+        let mut side = 0_i8;
+        let mut best = hi;
+        for _ in 0..60 {
+            let denom = glo - ghi;
+            let mut t = if denom.abs() > 0.0 {
+                lo + (hi - lo) * glo / denom
+            } else {
+                0.5 * (lo + hi)
+            };
+            if !(t > lo && t < hi) {
+                t = 0.5 * (lo + hi);
+            }
+            let g = self.event_value(event, &self.rk4(s, regime, t), regime.phase);
+            if g > 0.0 {
+                lo = t;
+                glo = g;
+                if side == -1 {
+                    ghi *= 0.5;
+                }
+                side = -1;
+            } else {
+                hi = t;
+                ghi = g;
+                best = t;
+                if side == 1 {
+                    glo *= 0.5;
+                }
+                side = 1;
+            }
+            if hi - lo <= 1e-13 * h || g == 0.0 {
+                break;
+            }
+        }
+        best
+    }
+}
+
+/// Solves one impact with the energy-based compliant model.
+///
+/// Returns the explicit no-impact outcome when `v_n ≥ 0`.
+///
+/// # Errors
+/// Invalid `material` or `settings`, or [`ImpactError::StepLimit`] when the
+/// impact does not finish within the step budget (e.g. a frictional jam).
+pub fn solve_compliant(
+    kin: &CollisionKinematics,
+    material: &ContactMaterial,
+    settings: &CompliantSettings,
+) -> Result<ImpactOutcome, ImpactError> {
+    material.validate()?;
+    settings.validate()?;
+    let v0 = kin.relative_contact_velocity();
+    if v0.z >= 0.0 {
+        return Ok(ImpactOutcome::no_impact(kin, ModelKind::Compliant));
+    }
+    let problem = Problem {
+        k: kin.collision_matrix(),
+        v0,
+        mu: material.friction,
+        eta0: material.stiffness_ratio,
+        e: material.restitution,
+    };
+    let (lambda, trace) = integrate(&problem, settings)?;
+    Ok(ImpactOutcome::from_contact_impulse(
+        kin,
+        lambda,
+        ModelKind::Compliant,
+        trace,
+    ))
+}
+
+/// Wraps an angle to (−π, π].
+fn wrap_angle(a: f64) -> f64 {
+    let w = (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+    if w <= -std::f64::consts::PI {
+        w + std::f64::consts::TAU
+    } else {
+        w
+    }
+}
+
+/// Runs the integration; returns the final impulse (contact frame) and the trace.
+fn integrate(
+    p: &Problem,
+    settings: &CompliantSettings,
+) -> Result<(Vector3<f64>, Option<ImpactTrace>), ImpactError> {
+    let lambda_max = p.k.symmetric_eigenvalues().max().max(f64::MIN_POSITIVE);
+    let omega = (0.5 * lambda_max).sqrt() * (1.0 / p.eta0).max(1.0);
+    let h = std::f64::consts::FRAC_PI_2 / omega / settings.steps_per_quarter_period as f64;
+
+    let vt0 = Vector2::new(p.v0.x, p.v0.y);
+    let mut s = State {
+        lambda: Vector3::zeros(),
+        y: 0.0,
+        a: Vector2::zeros(),
+        dir: if vt0.norm() > 0.0 {
+            vt0.normalize()
+        } else {
+            Vector2::x()
+        },
+    };
+    let mut regime = Regime {
+        phase: ImpactPhase::Compression,
+        mode: p.initial_mode(),
+    };
+    let mut trace = settings.record_trace.then(ImpactTrace::default);
+    record(&mut trace, p, &s, regime);
+    let mut zero_length_switches = 0_u32;
+
+    for _ in 0..settings.max_steps {
+        let trial = p.rk4(&s, regime, h);
+        // Earliest event crossed within this step, if any.
+        let mut earliest: Option<(f64, Event)> = None;
+        for event in p.active_events(regime).into_iter().flatten() {
+            let g1 = p.event_value(event, &trial, regime.phase);
+            if g1 > 0.0 {
+                continue;
+            }
+            let g0 = p.event_value(event, &s, regime.phase);
+            let tau = if g0 > 0.0 {
+                p.locate(&s, regime, event, h, g0, g1)
+            } else if zero_length_switches < 2 {
+                0.0
+            } else {
+                // Degenerate boundary (switching back and forth on the spot):
+                // stay in the regime for this step.
+                continue;
+            };
+            if earliest.is_none_or(|(t, _)| tau < t) {
+                earliest = Some((tau, event));
+            }
+        }
+        let Some((tau, event)) = earliest else {
+            s = trial;
+            zero_length_switches = 0;
+            record(&mut trace, p, &s, regime);
+            continue;
+        };
+        if tau > 0.0 {
+            s = p.rk4(&s, regime, tau);
+            zero_length_switches = 0;
+        } else {
+            zero_length_switches += 1;
+        }
+        match event {
+            Event::ImpactEnds => {
+                tracing::trace!(lambda_z = s.lambda.z, "compliant impact finished");
+                s.y = 0.0;
+                record(&mut trace, p, &s, regime);
+                return Ok((s.lambda, trace));
+            }
+            Event::CompressionEnds => {
+                record(&mut trace, p, &s, regime);
+                if p.e == 0.0 {
+                    s.y = 0.0;
+                    return Ok((s.lambda, trace));
+                }
+                regime.phase = ImpactPhase::Restitution;
+                s.y *= p.e;
+            }
+            Event::StartsSlipping => {
+                regime.mode = SlipMode::Slip;
+                p.project_on_cone(&mut s, regime.phase);
+            }
+            Event::StartsSticking => regime.mode = SlipMode::Stick,
+        }
+        record(&mut trace, p, &s, regime);
+    }
+    tracing::debug!(
+        max_steps = settings.max_steps,
+        lambda_z = s.lambda.z,
+        "compliant impact hit its step limit"
+    );
+    Err(ImpactError::StepLimit {
+        max_steps: settings.max_steps,
+    })
+}
+
+fn record(trace: &mut Option<ImpactTrace>, p: &Problem, s: &State, regime: Regime) {
+    if let Some(t) = trace {
+        let v = p.velocity(s);
+        t.points.push(TracePoint {
+            lambda_z: s.lambda.z,
+            lambda_x: s.lambda.x,
+            lambda_y: s.lambda.y,
+            energy_z: s.y * s.y,
+            energy_x: s.a.x * s.a.x,
+            energy_y: s.a.y * s.a.y,
+            contact_velocity: [v.x, v.y, v.z],
+            mode: regime.mode,
+            phase: regime.phase,
+        });
+    }
+}
