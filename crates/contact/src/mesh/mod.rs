@@ -1,0 +1,361 @@
+//! Triangle meshes with a smoothed normal field and closest-point projection.
+//!
+//! A [`TriangleMesh`] is built once (validated, oriented, indexed by parry's BVH) and then
+//! answers queries in its own frame (`*_local`) or, given the object pose, in the world.
+
+mod generators;
+mod io;
+mod smoothing;
+
+pub use generators::{MeshResolution, Shape};
+pub use smoothing::{SmoothingRadius, OPPOSING_FACE_COS};
+
+use crate::convert::{point_from_glam, point_is_finite, to_glam};
+use crate::error::{ContactError, InputKind};
+use nalgebra::{Isometry3, Point3, Vector3};
+use parry3d_f64::math::Vector as GVector;
+use parry3d_f64::query::PointQueryWithLocation;
+use parry3d_f64::shape::TriMesh;
+use serde::{Deserialize, Serialize};
+
+/// Triangles with an area below this fraction of the squared bounding-box diagonal are
+/// rejected as degenerate.
+pub const DEGENERATE_AREA_FRACTION: f64 = 1e-12;
+
+/// How a mesh is built.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub struct MeshSettings {
+    /// Width of the band over which face normals are blended into the smoothed normal
+    /// field. Default: [`SmoothingRadius::RelativeToDiagonal`]`(0.05)`, i.e. 5 % of the
+    /// bounding-box diagonal.
+    pub smoothing: SmoothingRadius,
+}
+
+impl Default for MeshSettings {
+    fn default() -> Self {
+        Self {
+            smoothing: SmoothingRadius::RelativeToDiagonal(0.05),
+        }
+    }
+}
+
+impl MeshSettings {
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// [`ContactError::InvalidSetting`] when the smoothing radius is not finite and positive.
+    pub fn validate(&self) -> Result<(), ContactError> {
+        self.smoothing.validate()
+    }
+}
+
+/// A point on the mesh surface, with both normals there.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SurfacePoint {
+    /// The point on the surface (m).
+    pub point: Point3<f64>,
+    /// Index of the triangle the point lies on.
+    pub triangle: usize,
+    /// Unit outward normal of that triangle (discontinuous across edges).
+    pub face_normal: Vector3<f64>,
+    /// Unit smoothed normal (continuous across edges, see [`SmoothingRadius`]).
+    pub normal: Vector3<f64>,
+    /// Distance from the queried point to `point` (m).
+    pub distance: f64,
+}
+
+impl SurfacePoint {
+    /// The same surface point expressed in the world, for a mesh at `pose`.
+    #[must_use]
+    pub fn transformed(&self, pose: &Isometry3<f64>) -> Self {
+        Self {
+            point: pose * self.point,
+            face_normal: pose.rotation * self.face_normal,
+            normal: pose.rotation * self.normal,
+            ..*self
+        }
+    }
+}
+
+/// A closed (or open) triangle mesh with outward face normals, a BVH and a smoothed
+/// normal field.
+///
+/// Invariants established by the constructor: at least one triangle, finite vertices,
+/// valid indices, no degenerate triangle, and a non-negative signed volume (an inside-out
+/// closed mesh is flipped so that face normals point outward).
+#[derive(Debug, Clone)]
+pub struct TriangleMesh {
+    vertices: Vec<Point3<f64>>,
+    triangles: Vec<[usize; 3]>,
+    face_normals: Vec<Vector3<f64>>,
+    trimesh: TriMesh,
+    diagonal: f64,
+    smoothing_radius: f64,
+}
+
+/// # Construction
+impl TriangleMesh {
+    /// Builds a mesh with the default [`MeshSettings`].
+    ///
+    /// # Errors
+    /// See [`TriangleMesh::with_settings`].
+    pub fn new(
+        vertices: Vec<Point3<f64>>,
+        triangles: Vec<[usize; 3]>,
+    ) -> Result<Self, ContactError> {
+        Self::with_settings(vertices, triangles, MeshSettings::default())
+    }
+
+    /// Builds and validates a mesh. Triangles are counter-clockwise seen from outside; a
+    /// mesh whose signed volume is negative is taken to be inside-out and flipped.
+    ///
+    /// # Errors
+    /// [`ContactError::EmptyMesh`], [`ContactError::NonFiniteVertex`],
+    /// [`ContactError::IndexOutOfRange`], [`ContactError::DegenerateTriangle`] (each naming
+    /// the bad vertex or triangle), [`ContactError::InvalidSetting`] or
+    /// [`ContactError::Backend`].
+    ///
+    /// # Example
+    /// ```
+    /// use contact::TriangleMesh;
+    /// use nalgebra::Point3;
+    /// let vertices = vec![Point3::origin(), Point3::new(1.0, 0.0, 0.0), Point3::new(2.0, 0.0, 0.0)];
+    /// let err = TriangleMesh::new(vertices, vec![[0, 1, 2]]).unwrap_err();
+    /// assert!(err.to_string().contains("triangle 0"));
+    /// ```
+    pub fn with_settings(
+        vertices: Vec<Point3<f64>>,
+        mut triangles: Vec<[usize; 3]>,
+        settings: MeshSettings,
+    ) -> Result<Self, ContactError> {
+        settings.validate()?;
+        if vertices.is_empty() || triangles.is_empty() {
+            return Err(ContactError::EmptyMesh {
+                vertices: vertices.len(),
+                triangles: triangles.len(),
+            });
+        }
+        if let Some(vertex) = vertices.iter().position(|v| !point_is_finite(v)) {
+            return Err(ContactError::NonFiniteVertex { vertex });
+        }
+        for (triangle, tri) in triangles.iter().enumerate() {
+            if let Some(&index) = tri.iter().find(|&&i| i >= vertices.len()) {
+                return Err(ContactError::IndexOutOfRange {
+                    triangle,
+                    index,
+                    vertices: vertices.len(),
+                });
+            }
+        }
+        if vertices.len() > u32::MAX as usize {
+            return Err(ContactError::Backend {
+                reason: format!("{} vertices exceed the u32 index range", vertices.len()),
+            });
+        }
+        let diagonal = bounding_diagonal(&vertices);
+        let min_area = DEGENERATE_AREA_FRACTION * diagonal * diagonal;
+        let mut signed_volume = 0.0;
+        for (triangle, tri) in triangles.iter().enumerate() {
+            let [a, b, c] = corners(&vertices, tri);
+            let area = 0.5 * (b - a).cross(&(c - a)).norm();
+            if area.is_nan() || area <= min_area {
+                return Err(ContactError::DegenerateTriangle { triangle, area });
+            }
+            signed_volume += a.coords.dot(&b.coords.cross(&c.coords)) / 6.0;
+        }
+        if signed_volume < 0.0 {
+            tracing::debug!(signed_volume, "mesh is inside-out: flipping every triangle");
+            for tri in &mut triangles {
+                tri.swap(1, 2);
+            }
+        }
+        let face_normals = triangles
+            .iter()
+            .map(|tri| {
+                let [a, b, c] = corners(&vertices, tri);
+                (b - a).cross(&(c - a)).normalize()
+            })
+            .collect();
+        let glam_vertices: Vec<GVector> = vertices.iter().map(to_glam).collect();
+        // Indices were checked against the vertex count, which fits in u32.
+        let indices: Vec<[u32; 3]> = triangles
+            .iter()
+            .map(|t| [t[0] as u32, t[1] as u32, t[2] as u32])
+            .collect();
+        let trimesh = TriMesh::new(glam_vertices, indices).map_err(|e| ContactError::Backend {
+            reason: e.to_string(),
+        })?;
+        let smoothing_radius = settings.smoothing.radius(diagonal);
+        Ok(Self {
+            vertices,
+            triangles,
+            face_normals,
+            trimesh,
+            diagonal,
+            smoothing_radius,
+        })
+    }
+
+    /// Builds one of the generator shapes (see [`Shape`]) at the given resolution.
+    ///
+    /// # Errors
+    /// [`ContactError::InvalidSetting`] for non-positive dimensions or too coarse a
+    /// resolution.
+    pub fn from_shape(shape: Shape, resolution: MeshResolution) -> Result<Self, ContactError> {
+        let (vertices, triangles) = generators::build(shape, resolution)?;
+        Self::new(vertices, triangles)
+    }
+}
+
+/// # Inspection
+impl TriangleMesh {
+    /// The vertices (m, mesh frame).
+    pub fn vertices(&self) -> &[Point3<f64>] {
+        &self.vertices
+    }
+
+    /// The triangles as vertex-index triples, counter-clockwise seen from outside.
+    pub fn triangles(&self) -> &[[usize; 3]] {
+        &self.triangles
+    }
+
+    /// Number of triangles.
+    pub fn num_triangles(&self) -> usize {
+        self.triangles.len()
+    }
+
+    /// Unit outward normal of triangle `triangle`, `None` when out of range.
+    pub fn face_normal(&self, triangle: usize) -> Option<Vector3<f64>> {
+        self.face_normals.get(triangle).copied()
+    }
+
+    /// Length of the diagonal of the axis-aligned bounding box (m).
+    pub fn bounding_diagonal(&self) -> f64 {
+        self.diagonal
+    }
+
+    /// The smoothing band width in metres (resolved from [`MeshSettings::smoothing`]).
+    pub fn smoothing_radius(&self) -> f64 {
+        self.smoothing_radius
+    }
+}
+
+/// # Queries
+impl TriangleMesh {
+    /// Projects `point` (mesh frame) onto the surface: the closest surface point, its
+    /// triangle, face normal and smoothed normal.
+    ///
+    /// # Errors
+    /// [`ContactError::NonFiniteInput`] when `point` is not finite.
+    ///
+    /// # Example
+    /// ```
+    /// use contact::{MeshResolution, Shape, TriangleMesh};
+    /// use nalgebra::Point3;
+    /// let cube = TriangleMesh::from_shape(Shape::cube(), MeshResolution::default()).unwrap();
+    /// let s = cube.project_local(&Point3::new(0.1, 0.2, 3.0)).unwrap();
+    /// approx::assert_relative_eq!(s.point, Point3::new(0.1, 0.2, 0.5), epsilon = 1e-12);
+    /// approx::assert_relative_eq!(s.normal.z, 1.0, epsilon = 1e-12);
+    /// ```
+    pub fn project_local(&self, point: &Point3<f64>) -> Result<SurfacePoint, ContactError> {
+        if !point_is_finite(point) {
+            return Err(ContactError::NonFiniteInput {
+                what: InputKind::Point,
+            });
+        }
+        Ok(self.project_finite(point))
+    }
+
+    /// Projects a world point onto the surface of the mesh placed at `pose`; the result is
+    /// in the world frame.
+    ///
+    /// # Errors
+    /// [`ContactError::NonFiniteInput`] when `point` is not finite.
+    pub fn project(
+        &self,
+        pose: &Isometry3<f64>,
+        point: &Point3<f64>,
+    ) -> Result<SurfacePoint, ContactError> {
+        let local = pose.inverse_transform_point(point);
+        Ok(self.project_local(&local)?.transformed(pose))
+    }
+
+    /// Projection of a point already known to be finite.
+    pub(crate) fn project_finite(&self, point: &Point3<f64>) -> SurfacePoint {
+        let (projection, (triangle, _)) = self
+            .trimesh
+            .project_local_point_and_get_location(to_glam(point), false);
+        let triangle = triangle as usize;
+        let surface = point_from_glam(projection.point);
+        let face_normal = self
+            .face_normals
+            .get(triangle)
+            .copied()
+            .unwrap_or_else(Vector3::z);
+        let normal = self.smoothed_normal(&surface, triangle, &face_normal);
+        SurfacePoint {
+            point: surface,
+            triangle,
+            face_normal,
+            normal,
+            distance: (point - surface).norm(),
+        }
+    }
+
+    fn smoothed_normal(
+        &self,
+        surface: &Point3<f64>,
+        triangle: usize,
+        face_normal: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let p = to_glam(surface);
+        let h = self.smoothing_radius;
+        let aabb =
+            parry3d_f64::bounding_volume::Aabb::new(p - GVector::splat(h), p + GVector::splat(h));
+        let neighbours = self.trimesh.bvh().intersect_aabb(&aabb).map(|f| {
+            let f = f as usize;
+            let normal = self.face_normals.get(f).copied().unwrap_or(*face_normal);
+            let distance = if f == triangle {
+                0.0
+            } else {
+                use parry3d_f64::query::PointQuery;
+                self.trimesh
+                    .triangle(f as u32)
+                    .distance_to_local_point(p, false)
+            };
+            (normal, distance)
+        });
+        smoothing::blend(face_normal, h, neighbours)
+    }
+
+    /// An orthonormal tangent basis `[t_x, t_y]` of the plane with unit normal `normal`,
+    /// right-handed: `t_x × t_y = normal`. The basis depends continuously on the normal
+    /// except where the normal crosses the ±x axis switch-over.
+    pub fn tangent_basis(normal: &Vector3<f64>) -> [Vector3<f64>; 2] {
+        // Seed with the world axis least aligned with the normal.
+        let seed = if normal.x.abs() < 0.6 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        let tx = (seed - normal * normal.dot(&seed)).normalize();
+        let ty = normal.cross(&tx);
+        [tx, ty]
+    }
+}
+
+/// Helper for generators and loaders that produce glam-free point lists.
+pub(crate) fn corners(vertices: &[Point3<f64>], tri: &[usize; 3]) -> [Point3<f64>; 3] {
+    tri.map(|i| vertices.get(i).copied().unwrap_or_else(Point3::origin))
+}
+
+fn bounding_diagonal(vertices: &[Point3<f64>]) -> f64 {
+    let mut lo = Vector3::repeat(f64::INFINITY);
+    let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+    for v in vertices {
+        lo = lo.inf(&v.coords);
+        hi = hi.sup(&v.coords);
+    }
+    (hi - lo).norm()
+}
