@@ -41,6 +41,16 @@ impl Contacts {
     }
 }
 
+/// The QP of Algorithm 2 for one contact, with the data it came from.
+pub(crate) struct SingleContactQp {
+    /// `Q = JᵀJ`, `g = Jᵀe_k` and the step bounds.
+    pub(crate) qp: BoxQp,
+    /// The tangent basis `[t_x t_y]` the step is expressed in.
+    pub(crate) basis: Matrix3x2<f64>,
+    /// The Jacobian `J = ∂e_k/∂Δp` of eq. 14.
+    pub(crate) jacobian: SMatrix<f64, 5, 2>,
+}
+
 /// The problem data one search shares between its contact updates.
 pub(crate) struct StepContext<'a> {
     pub(crate) mesh: &'a TriangleMesh,
@@ -49,13 +59,12 @@ pub(crate) struct StepContext<'a> {
 }
 
 impl StepContext<'_> {
-    /// The tangent-plane QP of eqs. 13-16 for contact `k`: returns the QP and the tangent
-    /// basis `[t_x t_y]` it is expressed in.
+    /// The tangent-plane QP of eqs. 13-16 for contact `k`.
     pub(crate) fn single_contact_qp(
         &self,
         k: usize,
         contacts: &Contacts,
-    ) -> Option<(BoxQp, Matrix3x2<f64>)> {
+    ) -> Option<SingleContactQp> {
         let s = contacts.surface.get(k)?;
         let n = s.normal;
         let [tx, ty] = TriangleMesh::tangent_basis(&n);
@@ -90,7 +99,11 @@ impl StepContext<'_> {
             lower: self.settings.step_min,
             upper: self.settings.step_max,
         };
-        Some((qp, basis))
+        Some(SingleContactQp {
+            qp,
+            basis,
+            jacobian,
+        })
     }
 
     /// Updates contact `k` in place: solve the QP, project the step back onto the surface,
@@ -102,9 +115,15 @@ impl StepContext<'_> {
         contacts: &mut Contacts,
         cost: f64,
     ) -> Result<(f64, f64), ContactError> {
-        let Some((qp, basis)) = self.single_contact_qp(k, contacts) else {
+        let Some(SingleContactQp {
+            qp,
+            basis,
+            jacobian,
+        }) = self.single_contact_qp(k, contacts)
+        else {
             return Ok((0.0, cost));
         };
+        tracing::trace!(contact = k, ?jacobian, "single-contact QP");
         let step: Vector2<f64> = qp.solve(self.settings.qp_backend)?;
         let Some(old) = contacts.surface.get(k).copied() else {
             return Ok((0.0, cost));
@@ -123,5 +142,58 @@ impl StepContext<'_> {
         }
         contacts.set(k, old);
         Ok((0.0, cost))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cost::CostWeights;
+    use crate::mesh::{MeshResolution, Shape};
+
+    /// The Jacobian of eq. 14 (normal derivatives by eq. 16) matches central differences
+    /// of the residual `e_k` at projected points, on a finely tessellated sphere with the
+    /// ω × r extension on. The tolerance covers the faceting: a step in the smoothed
+    /// tangent plane, projected onto a facet, is off by the facet's tilt (≈ 2°).
+    #[test]
+    fn jacobian_matches_finite_differences_of_the_residual() {
+        let mesh = TriangleMesh::from_shape(Shape::sphere(), MeshResolution::new(96, 48)).unwrap();
+        let settings = SelectorSettings::default();
+        let context = StepContext {
+            mesh: &mesh,
+            settings: &settings,
+            model: CostModel {
+                weights: CostWeights::default(),
+                center_of_mass: Point3::new(0.05, -0.02, 0.01),
+                linear_velocity: Vector3::new(0.4, -1.0, 0.7),
+                angular_velocity: Some(Vector3::new(0.3, 0.2, -0.5)),
+            },
+        };
+        let start = [Point3::new(0.3, 0.2, 0.35), Point3::new(-0.2, 0.4, -0.1)];
+        let contacts = Contacts::new(start.iter().map(|p| mesh.project_finite(p)).collect());
+        let sub = context.single_contact_qp(0, &contacts).unwrap();
+        let residual = |offset: Vector3<f64>| {
+            let mut moved = Contacts::new(contacts.surface.clone());
+            moved.set(0, mesh.project_finite(&(contacts.points[0] + offset)));
+            context.model.residual(0, &moved.points, &moved.normals)
+        };
+        let h = settings.normal_difference_step;
+        for i in 0..2 {
+            let t = sub.basis.column(i).into_owned();
+            let numeric = (residual(t * h) - residual(-t * h)) / (2.0 * h);
+            let analytic = sub.jacobian.column(i).into_owned();
+            assert!(
+                (numeric - analytic).norm() < 0.03 * analytic.norm(),
+                "direction {i}: numeric {numeric} vs analytic {analytic}"
+            );
+        }
+        let e = context
+            .model
+            .residual(0, &contacts.points, &contacts.normals);
+        approx::assert_relative_eq!(
+            sub.qp.gradient,
+            sub.jacobian.transpose() * e,
+            epsilon = 1e-12
+        );
     }
 }
