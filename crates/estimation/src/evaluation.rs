@@ -1,0 +1,154 @@
+//! Runs the filter over a measurement record and scores it against ground truth: the
+//! velocity errors at given times and the error of a prediction made from one of them.
+//! Shared by the `estimate_and_predict` example and the data-driven tests.
+
+use serde::{Deserialize, Serialize};
+
+use crate::body::BodyModel;
+use crate::dataset::{truth_at, TruthSample};
+use crate::environment::Environment;
+use crate::error::{EstimationError, Result};
+use crate::filter::settings::EkfSettings;
+use crate::filter::{Ekf, Estimate};
+use crate::measurement::PoseMeasurement;
+use crate::predictor::{Predictor, PredictorSettings, TrajectoryKnot};
+
+/// When to score the filter, in seconds after the first measurement.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub struct EvaluationSettings {
+    /// Times of the velocity-error checks (s after the first sample). Default 0.04, 0.1, 0.2.
+    pub check_times: Vec<f64>,
+    /// Time of the estimate the prediction starts from (s after the first sample). Default 0.1.
+    pub prediction_from: f64,
+    /// Prediction horizon (s). Default 0.5.
+    pub prediction_horizon: f64,
+    /// Spacing of the predicted knots written to the report (s). Default 0.01.
+    pub knot_spacing: f64,
+}
+
+impl Default for EvaluationSettings {
+    fn default() -> Self {
+        Self {
+            check_times: vec![0.04, 0.1, 0.2],
+            prediction_from: 0.1,
+            prediction_horizon: 0.5,
+            knot_spacing: 0.01,
+        }
+    }
+}
+
+/// Velocity errors at one time.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct VelocityError {
+    /// Time after the first sample (s).
+    pub t_s: f64,
+    /// `|v_est - v_true|` (m/s).
+    pub linear_m_s: f64,
+    /// `|omega_est - omega_true|` (rad/s).
+    pub angular_rad_s: f64,
+}
+
+/// The scores of one run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvaluationReport {
+    /// Velocity errors at the check times (those inside the record).
+    pub velocity_errors: Vec<VelocityError>,
+    /// Position error of the prediction at `prediction_from + prediction_horizon` (m).
+    pub prediction_error_m: f64,
+    /// Measurements gated out.
+    pub outliers_rejected: usize,
+    /// Measurements used.
+    pub samples_used: usize,
+    /// The estimate after every measurement (times absolute).
+    pub estimates: Vec<Estimate>,
+    /// The predicted knots (times absolute).
+    pub prediction: Vec<TrajectoryKnot>,
+}
+
+fn missing_truth(t: f64) -> EstimationError {
+    EstimationError::TimeBeforeStart { t, start: f64::NAN }
+}
+
+/// Filters `measurements` with `body` in `environment` and scores the result against `truth`.
+///
+/// # Errors
+/// Propagates the filter's errors on bad measurements; [`EstimationError::NotInitialised`]
+/// if the record is shorter than the initial fit or the prediction time;
+/// [`EstimationError::TimeBeforeStart`] if the truth does not cover a check time.
+pub fn evaluate(
+    body: &BodyModel,
+    environment: &Environment,
+    ekf_settings: &EkfSettings,
+    evaluation: &EvaluationSettings,
+    measurements: &[PoseMeasurement],
+    truth: &[TruthSample],
+) -> Result<EvaluationReport> {
+    let mut ekf = Ekf::new(body, environment, ekf_settings)?;
+    let first = measurements
+        .first()
+        .map(|m| m.t)
+        .ok_or(EstimationError::NotInitialised {
+            have: 0,
+            need: ekf_settings.init_samples,
+        })?;
+    let mut wanted: Vec<f64> = evaluation.check_times.clone();
+    wanted.push(evaluation.prediction_from);
+    let mut snapshots: Vec<(f64, Option<Estimate>)> =
+        wanted.iter().map(|t| (first + t, None)).collect();
+    let mut estimates = Vec::with_capacity(measurements.len());
+    for (i, m) in measurements.iter().enumerate() {
+        ekf.update(m)?;
+        let next_t = measurements.get(i + 1).map_or(f64::INFINITY, |n| n.t);
+        for (t, slot) in snapshots.iter_mut() {
+            if slot.is_none() && m.t <= *t + 1e-9 && next_t > *t + 1e-9 && ekf.estimate().is_some()
+            {
+                *slot = Some(ekf.predict_to(t.max(m.t))?);
+            }
+        }
+        if let Some(e) = ekf.estimate() {
+            estimates.push(*e);
+        }
+    }
+    let velocity_errors = evaluation
+        .check_times
+        .iter()
+        .zip(&snapshots)
+        .filter_map(|(rel, (_, est))| est.map(|e| (rel, e)))
+        .map(|(rel, e)| {
+            let tr = truth_at(truth, e.t).ok_or_else(|| missing_truth(e.t))?;
+            Ok(VelocityError {
+                t_s: *rel,
+                linear_m_s: (e.state.linear_velocity - tr.state.linear_velocity).norm(),
+                angular_rad_s: (e.state.angular_velocity - tr.state.angular_velocity).norm(),
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let start = snapshots
+        .last()
+        .and_then(|(_, e)| *e)
+        .ok_or(EstimationError::NotInitialised {
+            have: measurements.len(),
+            need: ekf_settings.init_samples,
+        })?;
+    let predictor = Predictor::new(body, environment, &PredictorSettings::default())?;
+    let knots = (evaluation.prediction_horizon / evaluation.knot_spacing)
+        .round()
+        .max(1.0) as usize;
+    let dt = evaluation.prediction_horizon / knots as f64;
+    let prediction = predictor.predict_uniform(start.t, &start.state, knots, dt)?;
+    let end = prediction.last().ok_or_else(|| missing_truth(start.t))?;
+    let true_end = truth_at(truth, end.t).ok_or_else(|| missing_truth(end.t))?;
+    if (true_end.t - end.t).abs() > 1e-6 {
+        return Err(missing_truth(end.t));
+    }
+    let stats = ekf.stats();
+    Ok(EvaluationReport {
+        velocity_errors,
+        prediction_error_m: (end.state.position - true_end.state.position).norm(),
+        outliers_rejected: stats.outliers_rejected,
+        samples_used: stats.samples_used,
+        estimates,
+        prediction,
+    })
+}

@@ -1,0 +1,428 @@
+//! Error-state (multiplicative) EKF on `R^3 x SO(3) x R^3 x R^3` fed with pose measurements.
+//!
+//! Call order: [`Ekf::new`], then [`Ekf::update`] once per measurement in time order; read
+//! [`Ekf::estimate`] (current state and covariance) or [`Ekf::predict_to`] at any time.
+//!
+//! * Process: the nominal state follows the environment model exactly (same integrator
+//!   as the [`Predictor`](crate::Predictor)); the covariance follows
+//!   `P <- F P F^T + Q(dt)` with `F` the flow's Jacobian in error coordinates (forward
+//!   differences, step 1e-6) and `Q` white acceleration noise: per axis
+//!   `q [[dt^3/3, dt^2/2], [dt^2/2, dt]]` on `(dp, dv)` and on `(dtheta, domega)`.
+//! * Measurement: `z = (p, q)`, residual `r = (p_m - p, log(q_m q^-1))` (sign of `q_m`
+//!   irrelevant), `H = [I6 0]`, noise `diag(sigma_p^2 I3, sigma_r^2 I3)`; gated by
+//!   `r^T S^-1 r <= gate_threshold`.
+//! * Tether: after each update the pseudo-measurements `|a - anchor| - L = 0` and
+//!   `n . da/dt = 0` (noise `constraint_noise`, Joseph form), then an exact projection.
+
+mod init;
+pub mod settings;
+
+use nalgebra::{SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+
+use crate::body::BodyModel;
+use crate::dynamics::Dynamics;
+use crate::environment::Environment;
+use crate::error::{EstimationError, Result};
+use crate::measurement::{PoseMeasurement, ValidPose};
+use crate::state::{block, rotation_vector, Covariance, ErrorVector, RigidBodyState};
+
+use settings::EkfSettings;
+
+type Matrix6 = SMatrix<f64, 6, 6>;
+type Matrix12x6 = SMatrix<f64, 12, 6>;
+type Vector6 = SVector<f64, 6>;
+
+/// A state estimate with its covariance.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Estimate {
+    /// Time of the estimate (s).
+    pub t: f64,
+    /// Estimated state.
+    pub state: RigidBodyState,
+    /// Covariance of the error state (ordering of [`ErrorVector`]).
+    pub covariance: Covariance,
+}
+
+/// What [`Ekf::update`] did with a measurement.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum UpdateOutcome {
+    /// Stored for the initial fit.
+    Buffered {
+        /// Samples stored.
+        have: usize,
+        /// Samples needed.
+        need: usize,
+    },
+    /// The initial fit ran; the filter now has an estimate.
+    Initialised,
+    /// Fused.
+    Accepted {
+        /// Squared Mahalanobis distance of the innovation.
+        mahalanobis_squared: f64,
+    },
+    /// Gated out as an outlier; the estimate was predicted to its time.
+    RejectedOutlier {
+        /// Squared Mahalanobis distance of the innovation.
+        mahalanobis_squared: f64,
+    },
+}
+
+/// Counters of the filter's life.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct FilterStats {
+    /// Measurements used (initial fit included).
+    pub samples_used: usize,
+    /// Measurements gated out as outliers.
+    pub outliers_rejected: usize,
+    /// Re-initialisations after `max_consecutive_outliers` outliers in a row.
+    pub reinitialisations: usize,
+}
+
+/// The rigid-body EKF. See the module documentation for the equations.
+///
+/// # Example
+/// ```
+/// use estimation::prelude::*;
+/// use nalgebra::{Quaternion, Vector3};
+/// let mut ekf = Ekf::new(&BodyModel::default(), &Environment::default(), &EkfSettings::default())?;
+/// for k in 0..30 {
+///     let t = k as f64 * 0.004;
+///     let p = Vector3::new(0.0, 4.0 * t, 3.0 * t - 4.905 * t * t);
+///     ekf.update(&PoseMeasurement::new(t, p, Quaternion::identity()))?;
+/// }
+/// let est = ekf.estimate().ok_or(EstimationError::NotInitialised { have: 0, need: 3 })?;
+/// approx::assert_relative_eq!(est.state.linear_velocity.y, 4.0, epsilon = 1e-6);
+/// # Ok::<(), estimation::EstimationError>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct Ekf {
+    dynamics: Dynamics,
+    settings: EkfSettings,
+    buffer: Vec<ValidPose>,
+    /// Accepted samples of the batch window and the fitted state at its first sample.
+    window: Vec<ValidPose>,
+    window_start: Option<RigidBodyState>,
+    rejected_run: Vec<ValidPose>,
+    estimate: Option<Estimate>,
+    last_t: Option<f64>,
+    stats: FilterStats,
+}
+
+impl Ekf {
+    /// A filter for `body` moving in `environment`.
+    ///
+    /// # Errors
+    /// [`EstimationError::InvalidParameter`] for invalid settings, body or environment.
+    pub fn new(
+        body: &BodyModel,
+        environment: &Environment,
+        settings: &EkfSettings,
+    ) -> Result<Self> {
+        settings.validate()?;
+        Ok(Self {
+            dynamics: Dynamics::new(body, environment, settings.max_step)?,
+            settings: *settings,
+            buffer: Vec::with_capacity(settings.init_samples),
+            window: Vec::new(),
+            window_start: None,
+            rejected_run: Vec::new(),
+            estimate: None,
+            last_t: None,
+            stats: FilterStats::default(),
+        })
+    }
+
+    /// The settings.
+    #[must_use]
+    pub fn settings(&self) -> &EkfSettings {
+        &self.settings
+    }
+
+    /// The current estimate (at the last measurement's time), once initialised.
+    #[must_use]
+    pub fn estimate(&self) -> Option<&Estimate> {
+        self.estimate.as_ref()
+    }
+
+    /// Counters.
+    #[must_use]
+    pub fn stats(&self) -> FilterStats {
+        self.stats
+    }
+
+    /// The estimate propagated to `t` by the process model (the filter is not changed).
+    ///
+    /// # Errors
+    /// [`EstimationError::NotInitialised`] before the initial fit;
+    /// [`EstimationError::TimeBeforeStart`] for `t` before the estimate.
+    pub fn predict_to(&self, t: f64) -> Result<Estimate> {
+        let est = self.estimate.ok_or(EstimationError::NotInitialised {
+            have: self.buffer.len(),
+            need: self.settings.init_samples,
+        })?;
+        if !t.is_finite() || t < est.t {
+            return Err(EstimationError::TimeBeforeStart { t, start: est.t });
+        }
+        Ok(self.propagate(&est, t))
+    }
+
+    /// Feeds one measurement.
+    ///
+    /// # Errors
+    /// [`EstimationError::NonFiniteMeasurement`], [`EstimationError::NonUnitQuaternion`],
+    /// [`EstimationError::NonIncreasingTime`] (duplicate or out-of-order timestamp) and
+    /// [`EstimationError::NumericalFailure`]; in every error case the filter is unchanged.
+    pub fn update(&mut self, measurement: &PoseMeasurement) -> Result<UpdateOutcome> {
+        let pose = measurement.validated(self.settings.quaternion_norm_tolerance)?;
+        if let Some(last) = self.last_t {
+            if pose.t <= last {
+                return Err(EstimationError::NonIncreasingTime { t: pose.t, last });
+            }
+        }
+        let Some(est) = self.estimate else {
+            self.buffer.push(pose);
+            if self.buffer.len() < self.settings.init_samples {
+                self.last_t = Some(pose.t);
+                return Ok(UpdateOutcome::Buffered {
+                    have: self.buffer.len(),
+                    need: self.settings.init_samples,
+                });
+            }
+            let initial = self.initial_estimate(&self.buffer);
+            let (start, initial) = match initial {
+                Ok(e) => e,
+                Err(e) => {
+                    self.buffer.pop();
+                    return Err(e);
+                }
+            };
+            self.stats.samples_used += self.buffer.len();
+            self.window = std::mem::take(&mut self.buffer);
+            self.window_start = Some(start);
+            self.estimate = Some(initial);
+            self.last_t = Some(pose.t);
+            return Ok(UpdateOutcome::Initialised);
+        };
+        let predicted = self.propagate(&est, pose.t);
+        let (updated, d2) = self.fuse(&predicted, &pose)?;
+        self.last_t = Some(pose.t);
+        match updated {
+            Some(e) => {
+                let refit = self.refit_window(&pose);
+                self.estimate = Some(refit.unwrap_or(e));
+                self.rejected_run.clear();
+                self.stats.samples_used += 1;
+                Ok(UpdateOutcome::Accepted {
+                    mahalanobis_squared: d2,
+                })
+            }
+            None => {
+                self.stats.outliers_rejected += 1;
+                self.estimate = Some(predicted);
+                self.rejected_run.push(pose);
+                if self.rejected_run.len() >= self.settings.max_consecutive_outliers {
+                    self.reinitialise_from_rejected();
+                }
+                Ok(UpdateOutcome::RejectedOutlier {
+                    mahalanobis_squared: d2,
+                })
+            }
+        }
+    }
+
+    fn reinitialise_from_rejected(&mut self) {
+        let n = self.settings.init_samples.min(self.rejected_run.len());
+        let start = self.rejected_run.len() - n;
+        let recent: Vec<ValidPose> = self
+            .rejected_run
+            .get(start..)
+            .map(<[_]>::to_vec)
+            .unwrap_or_default();
+        self.window.clear();
+        self.window_start = None;
+        if let Ok((_, e)) = self.initial_estimate(&recent) {
+            tracing::warn!(
+                t = e.t,
+                "re-initialising the EKF after consecutive outliers"
+            );
+            self.estimate = Some(e);
+            self.stats.reinitialisations += 1;
+            self.stats.outliers_rejected -= n.min(self.stats.outliers_rejected);
+            self.stats.samples_used += n;
+        }
+        self.rejected_run.clear();
+    }
+
+    /// The fitted state at the first sample and the estimate at the last one.
+    fn initial_estimate(&self, samples: &[ValidPose]) -> Result<(RigidBodyState, Estimate)> {
+        let (_, guess, _) = init::linear_fit(&self.dynamics, &self.settings, samples)?;
+        self.fit_samples(samples, &guess)
+    }
+
+    fn fit_samples(
+        &self,
+        samples: &[ValidPose],
+        guess: &RigidBodyState,
+    ) -> Result<(RigidBodyState, Estimate)> {
+        let t1 = samples.first().map_or(0.0, |s| s.t);
+        let (state, covariance) = init::model_fit(&self.dynamics, &self.settings, samples, guess)?;
+        let start = Estimate {
+            t: t1,
+            state,
+            covariance,
+        };
+        let t_last = samples.last().map_or(t1, |s| s.t);
+        Ok((
+            state,
+            self.apply_constraints(self.propagate(&start, t_last)),
+        ))
+    }
+
+    /// Inside the batch window: adds `pose` to the window and refits the model to all of
+    /// it (warm-started); `None` once the window has closed or if the fit fails.
+    fn refit_window(&mut self, pose: &ValidPose) -> Option<Estimate> {
+        let start = self.window_start?;
+        let t1 = self.window.first()?.t;
+        if pose.t - t1 > self.settings.batch_window {
+            self.window.clear();
+            self.window_start = None;
+            return None;
+        }
+        self.window.push(*pose);
+        match self.fit_samples(&self.window, &start) {
+            Ok((x1, est)) => {
+                self.window_start = Some(x1);
+                Some(est)
+            }
+            Err(e) => {
+                tracing::debug!(error = %e, "batch refit failed; keeping the EKF update");
+                None
+            }
+        }
+    }
+
+    /// Nominal state by the model, covariance by the linearised flow plus process noise.
+    fn propagate(&self, est: &Estimate, t: f64) -> Estimate {
+        let dt = t - est.t;
+        if dt <= 0.0 {
+            return *est;
+        }
+        let x = self.dynamics.flow(&est.state, dt);
+        let eps = 1e-6;
+        let mut f = Covariance::zeros();
+        for j in 0..RigidBodyState::NDX {
+            let mut dx = ErrorVector::zeros();
+            dx[j] = eps;
+            let xj = self.dynamics.flow(&est.state.retract(&dx), dt);
+            f.set_column(j, &(xj.difference(&x) / eps));
+        }
+        let mut p = f * est.covariance * f.transpose();
+        let qa = self.settings.linear_acceleration_noise.powi(2);
+        let qw = self.settings.angular_acceleration_noise.powi(2);
+        let (d1, d2, d3) = (dt, dt * dt / 2.0, dt * dt * dt / 3.0);
+        for i in 0..3 {
+            for (x0, v0, q) in [
+                (block::POSITION, block::LINEAR_VELOCITY, qa),
+                (block::ORIENTATION, block::ANGULAR_VELOCITY, qw),
+            ] {
+                let (a, b) = (x0 + i, v0 + i);
+                p[(a, a)] += q * d3;
+                p[(a, b)] += q * d2;
+                p[(b, a)] += q * d2;
+                p[(b, b)] += q * d1;
+            }
+        }
+        Estimate {
+            t,
+            state: x,
+            covariance: symmetrise(&p),
+        }
+    }
+
+    /// Gated measurement update; `None` when gated out.
+    fn fuse(&self, pred: &Estimate, pose: &ValidPose) -> Result<(Option<Estimate>, f64)> {
+        let mut r = Vector6::zeros();
+        r.fixed_rows_mut::<3>(0)
+            .copy_from(&(pose.position - pred.state.position));
+        r.fixed_rows_mut::<3>(3).copy_from(&rotation_vector(
+            &(pose.orientation * pred.state.orientation.inverse()),
+        ));
+        let mut s: Matrix6 = pred.covariance.fixed_view::<6, 6>(0, 0).into_owned();
+        let (vp, vr) = (
+            self.settings.position_noise.powi(2),
+            self.settings.orientation_noise.powi(2),
+        );
+        for i in 0..3 {
+            s[(i, i)] += vp;
+            s[(i + 3, i + 3)] += vr;
+        }
+        let chol = s
+            .cholesky()
+            .ok_or_else(|| EstimationError::NumericalFailure {
+                step: "innovation covariance factorisation".to_owned(),
+            })?;
+        let d2 = r.dot(&chol.solve(&r));
+        if !d2.is_finite() {
+            return Err(EstimationError::NumericalFailure {
+                step: "innovation distance".to_owned(),
+            });
+        }
+        if d2 > self.settings.gate_threshold {
+            return Ok((None, d2));
+        }
+        let pht: Matrix12x6 = pred.covariance.fixed_view::<12, 6>(0, 0).into_owned();
+        // K = P H^T S^-1 (S symmetric: solve S K^T = H P).
+        let k: Matrix12x6 = chol.solve(&pht.transpose()).transpose();
+        let state = pred.state.retract(&(k * r));
+        let p = pred.covariance - k * pht.transpose();
+        let est = Estimate {
+            t: pose.t,
+            state,
+            covariance: symmetrise(&p),
+        };
+        let est = self.apply_constraints(est);
+        if !est.state.is_finite() {
+            return Err(EstimationError::NumericalFailure {
+                step: "state update".to_owned(),
+            });
+        }
+        Ok((Some(est), d2))
+    }
+
+    /// Tether pseudo-measurements and exact projection; identity otherwise.
+    fn apply_constraints(&self, est: Estimate) -> Estimate {
+        let Some(c0) = self.dynamics.constraint_residual(&est.state) else {
+            return est;
+        };
+        let eps = 1e-7;
+        let mut c = SMatrix::<f64, 2, 12>::zeros();
+        for j in 0..RigidBodyState::NDX {
+            let mut dx = ErrorVector::zeros();
+            dx[j] = eps;
+            if let Some(cj) = self.dynamics.constraint_residual(&est.state.retract(&dx)) {
+                c.set_column(j, &((cj - c0) / eps));
+            }
+        }
+        let rc = self.settings.constraint_noise.powi(2);
+        let pct = est.covariance * c.transpose();
+        let s = c * pct + SMatrix::<f64, 2, 2>::identity() * rc;
+        let Some(s_inv) = s.try_inverse() else {
+            return est;
+        };
+        let k = pct * s_inv;
+        let state = self.dynamics.project(&est.state.retract(&(k * (-c0))));
+        let ikc = Covariance::identity() - k * c;
+        let p = ikc * est.covariance * ikc.transpose() + k * k.transpose() * rc;
+        Estimate {
+            t: est.t,
+            state,
+            covariance: symmetrise(&p),
+        }
+    }
+}
+
+fn symmetrise(p: &Covariance) -> Covariance {
+    (p + p.transpose()) * 0.5
+}
