@@ -85,7 +85,8 @@ pub struct Conveyor {
     pub friction_coefficient: f64,
     /// Time constant of the soft vertical contact (s). Default 0.02.
     pub contact_time_constant: f64,
-    /// Gap below which the body counts as touching the belt (m). Default 0.001.
+    /// Gap below which the body counts as touching the belt (m). Default 0.003 (about the
+    /// position noise, so that a resting box is not taken for a flying one).
     pub contact_margin: f64,
 }
 
@@ -96,7 +97,7 @@ impl Default for Conveyor {
             belt_velocity: Vector3::new(0.0, 0.75, 0.0),
             friction_coefficient: 0.5,
             contact_time_constant: 0.02,
-            contact_margin: 0.001,
+            contact_margin: 0.003,
         }
     }
 }

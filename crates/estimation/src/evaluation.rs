@@ -9,7 +9,7 @@ use crate::dataset::{truth_at, TruthSample};
 use crate::environment::Environment;
 use crate::error::{EstimationError, Result};
 use crate::filter::settings::EkfSettings;
-use crate::filter::{Ekf, Estimate};
+use crate::filter::{Ekf, Estimate, UpdateOutcome};
 use crate::measurement::PoseMeasurement;
 use crate::predictor::{Predictor, PredictorSettings, TrajectoryKnot};
 
@@ -60,6 +60,8 @@ pub struct EvaluationReport {
     pub outliers_rejected: usize,
     /// Measurements used.
     pub samples_used: usize,
+    /// Times of the measurements gated out (s, absolute).
+    pub rejected_times: Vec<f64>,
     /// The estimate after every measurement (times absolute).
     pub estimates: Vec<Estimate>,
     /// The predicted knots (times absolute).
@@ -97,8 +99,13 @@ pub fn evaluate(
     let mut snapshots: Vec<(f64, Option<Estimate>)> =
         wanted.iter().map(|t| (first + t, None)).collect();
     let mut estimates = Vec::with_capacity(measurements.len());
+    let mut rejected_times = Vec::new();
     for (i, m) in measurements.iter().enumerate() {
-        ekf.update(m)?;
+        match ekf.update(m)? {
+            UpdateOutcome::RejectedOutlier { .. } => rejected_times.push(m.t),
+            UpdateOutcome::Initialised => rejected_times.extend_from_slice(ekf.initial_outliers()),
+            _ => {}
+        }
         let next_t = measurements.get(i + 1).map_or(f64::INFINITY, |n| n.t);
         for (t, slot) in snapshots.iter_mut() {
             if slot.is_none() && m.t <= *t + 1e-9 && next_t > *t + 1e-9 && ekf.estimate().is_some()
@@ -148,6 +155,7 @@ pub fn evaluate(
         prediction_error_m: (end.state.position - true_end.state.position).norm(),
         outliers_rejected: stats.outliers_rejected,
         samples_used: stats.samples_used,
+        rejected_times,
         estimates,
         prediction,
     })

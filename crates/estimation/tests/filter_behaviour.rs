@@ -39,7 +39,7 @@ fn bad_timestamps_are_typed_errors_and_leave_the_state_untouched() {
         Err(EstimationError::NonFiniteMeasurement { .. })
     ));
     let mut far = meas[20];
-    far.orientation = far.orientation * 1.5;
+    far.orientation *= 1.5;
     assert!(matches!(
         ekf.update(&far),
         Err(EstimationError::NonUnitQuaternion { .. })
@@ -51,7 +51,7 @@ fn bad_timestamps_are_typed_errors_and_leave_the_state_untouched() {
     assert_eq!(ekf.stats(), stats);
     // A slightly non-unit quaternion is renormalised and accepted.
     let mut close = meas[20];
-    close.orientation = close.orientation * 1.002;
+    close.orientation *= 1.002;
     assert!(matches!(
         ekf.update(&close),
         Ok(UpdateOutcome::Accepted { .. })

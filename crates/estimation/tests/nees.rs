@@ -7,7 +7,7 @@ mod synthetic;
 
 use estimation::prelude::*;
 use estimation::{block, ErrorVector};
-use nalgebra::{Matrix2, Vector3};
+use nalgebra::Matrix2;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -31,7 +31,7 @@ fn noisy_truth(settings: &EkfSettings, seed: u64) -> Vec<(f64, RigidBodyState)> 
     )
     .unwrap_or_else(|e| panic!("{e}"));
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let dt = 0.004;
+    let dt: f64 = 0.004;
     let q = Matrix2::new(dt.powi(3) / 3.0, dt * dt / 2.0, dt * dt / 2.0, dt);
     let l = q.cholesky().map(|c| c.l()).unwrap_or_else(Matrix2::zeros);
     let mut s = synthetic::throw_state();
@@ -69,10 +69,9 @@ fn noisy_truth(settings: &EkfSettings, seed: u64) -> Vec<(f64, RigidBodyState)> 
 
 #[test]
 fn average_nees_is_inside_the_95_percent_band() {
-    let mut settings = EkfSettings::default();
-    // A visible amount of process noise so that the test exercises Q as well.
-    settings.linear_acceleration_noise = 0.05;
-    settings.angular_acceleration_noise = 0.5;
+    // The default settings: their (small) process noise is also injected into the truth.
+    let settings = EkfSettings::default();
+    // Inside the batch window (0.1 s, 0.2 s) and after it (0.4 s, EKF alone).
     let check = [25usize, 50, 100];
     let mut sums = [0.0; 3];
     for run in 0..RUNS {
@@ -118,5 +117,4 @@ fn average_nees_is_inside_the_95_percent_band() {
             check[i]
         );
     }
-    let _ = Vector3::<f64>::zeros();
 }

@@ -158,7 +158,8 @@ pub(crate) fn model_fit(
     const EPS: f64 = 1e-6;
     let mut x1 = *guess;
     let mut base = Vec::with_capacity(samples.len());
-    let mut perturbed: Vec<Vec<RigidBodyState>> = vec![Vec::with_capacity(samples.len()); 12];
+    let mut perturbed: Vec<Vec<RigidBodyState>> =
+        (0..12).map(|_| Vec::with_capacity(samples.len())).collect();
     let mut info = Covariance::identity();
     let wc = 1.0 / settings.constraint_noise;
     for iteration in 0..=ITERATIONS {
@@ -223,4 +224,20 @@ pub(crate) fn model_fit(
         })?
         * settings.init_covariance_scale;
     Ok((x1, covariance))
+}
+
+/// Index and squared whitened residual of the sample fitting `x1` worst.
+pub(crate) fn worst_residual(
+    dynamics: &Dynamics,
+    settings: &EkfSettings,
+    samples: &[ValidPose],
+    x1: &RigidBodyState,
+) -> Option<(usize, f64)> {
+    let mut traj = Vec::with_capacity(samples.len());
+    trajectory(dynamics, x1, samples, &mut traj);
+    traj.iter()
+        .zip(samples)
+        .map(|(x, z)| whitened_residual(settings, x, z).norm_squared())
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(&b.1))
 }

@@ -104,6 +104,7 @@ pub struct Ekf {
     /// Accepted samples of the batch window and the fitted state at its first sample.
     window: Vec<ValidPose>,
     window_start: Option<RigidBodyState>,
+    initial_outliers: Vec<f64>,
     rejected_run: Vec<ValidPose>,
     estimate: Option<Estimate>,
     last_t: Option<f64>,
@@ -127,6 +128,7 @@ impl Ekf {
             buffer: Vec::with_capacity(settings.init_samples),
             window: Vec::new(),
             window_start: None,
+            initial_outliers: Vec::new(),
             rejected_run: Vec::new(),
             estimate: None,
             last_t: None,
@@ -144,6 +146,12 @@ impl Ekf {
     #[must_use]
     pub fn estimate(&self) -> Option<&Estimate> {
         self.estimate.as_ref()
+    }
+
+    /// Times (s) of the samples the initial fit dropped as outliers.
+    #[must_use]
+    pub fn initial_outliers(&self) -> &[f64] {
+        &self.initial_outliers
     }
 
     /// Counters.
@@ -191,15 +199,23 @@ impl Ekf {
                 });
             }
             let initial = self.initial_estimate(&self.buffer);
-            let (start, initial) = match initial {
+            let (start, initial, kept) = match initial {
                 Ok(e) => e,
                 Err(e) => {
                     self.buffer.pop();
                     return Err(e);
                 }
             };
-            self.stats.samples_used += self.buffer.len();
-            self.window = std::mem::take(&mut self.buffer);
+            self.initial_outliers = self
+                .buffer
+                .iter()
+                .filter(|b| !kept.iter().any(|k| k.t == b.t))
+                .map(|b| b.t)
+                .collect();
+            self.stats.outliers_rejected += self.initial_outliers.len();
+            self.stats.samples_used += kept.len();
+            self.buffer.clear();
+            self.window = kept;
             self.window_start = Some(start);
             self.estimate = Some(initial);
             self.last_t = Some(pose.t);
@@ -242,7 +258,7 @@ impl Ekf {
             .unwrap_or_default();
         self.window.clear();
         self.window_start = None;
-        if let Ok((_, e)) = self.initial_estimate(&recent) {
+        if let Ok((_, e, _)) = self.initial_estimate(&recent) {
             tracing::warn!(
                 t = e.t,
                 "re-initialising the EKF after consecutive outliers"
@@ -255,10 +271,25 @@ impl Ekf {
         self.rejected_run.clear();
     }
 
-    /// The fitted state at the first sample and the estimate at the last one.
-    fn initial_estimate(&self, samples: &[ValidPose]) -> Result<(RigidBodyState, Estimate)> {
-        let (_, guess, _) = init::linear_fit(&self.dynamics, &self.settings, samples)?;
-        self.fit_samples(samples, &guess)
+    /// The fitted state at the first sample, the estimate at the last one and the samples
+    /// kept. Samples whose residual after the fit exceeds the gate are dropped one at a time
+    /// (worst first) and the fit repeated, while at least 3 samples remain.
+    fn initial_estimate(
+        &self,
+        samples: &[ValidPose],
+    ) -> Result<(RigidBodyState, Estimate, Vec<ValidPose>)> {
+        let mut kept = samples.to_vec();
+        loop {
+            let (_, guess, _) = init::linear_fit(&self.dynamics, &self.settings, &kept)?;
+            let (x1, est) = self.fit_samples(&kept, &guess)?;
+            let worst = init::worst_residual(&self.dynamics, &self.settings, &kept, &x1);
+            match worst {
+                Some((i, d2)) if d2 > self.settings.gate_threshold && kept.len() > 3 => {
+                    kept.remove(i);
+                }
+                _ => return Ok((x1, est, kept)),
+            }
+        }
     }
 
     fn fit_samples(

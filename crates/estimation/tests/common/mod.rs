@@ -1,7 +1,7 @@
 //! Loading the shared trajectory set and building each record's environment.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use estimation::dataset::{read_measurements, read_truth};
 use estimation::evaluation::{evaluate, EvaluationReport, EvaluationSettings};
@@ -30,7 +30,7 @@ pub struct Record {
     pub params: Value,
 }
 
-pub fn records(dir: &PathBuf) -> Vec<Record> {
+pub fn records(dir: &Path) -> Vec<Record> {
     let text = std::fs::read_to_string(dir.join("manifest.json")).unwrap_or_default();
     let manifest: Value = serde_json::from_str(&text).unwrap_or(Value::Null);
     manifest["trajectories"]
@@ -73,13 +73,15 @@ pub fn environment(record: &Record, with_drag: bool) -> Environment {
             c.friction_coefficient = p["friction"].as_f64().unwrap_or(f64::NAN);
             Environment::Conveyor(c)
         }
-        "free_flight_drag" if with_drag => Environment::FreeFlight(FreeFlight::with_drag(0.2)),
+        _ if with_drag && record.id.starts_with("ff_drag") => {
+            Environment::FreeFlight(FreeFlight::with_drag(0.2))
+        }
         _ => Environment::FreeFlight(FreeFlight::default()),
     }
 }
 
 /// Runs one record with one measurement variant (`meas_n1`, `meas_n3`, ...).
-pub fn run(dir: &PathBuf, record: &Record, variant: &str, with_drag: bool) -> EvaluationReport {
+pub fn run(dir: &Path, record: &Record, variant: &str, with_drag: bool) -> EvaluationReport {
     let meas = read_measurements(dir.join(format!("{}_{variant}.csv", record.id)))
         .unwrap_or_else(|e| panic!("{e}"));
     let truth =
