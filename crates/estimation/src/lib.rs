@@ -22,7 +22,9 @@
 //!
 //! # Features
 //! * [`Ekf`]: error-state EKF on SO(3) whose process model *is* the environment model
-//!   (tether-aware for swings), with least-squares initialisation from the first samples,
+//!   (tether-aware for swings), initialised by a Gauss-Newton fit of the model to the first
+//!   samples (covariance `(J^T W J)^-1`), refitted over a short batch window (default
+//!   0.25 s) so that the early estimates are the maximum-likelihood ones,
 //!   chi-square gating and outlier counting, typed rejection of bad timestamps and
 //!   non-unit or non-finite quaternions (renormalised when close), gaps bridged by
 //!   prediction and quaternion sign flips ignored.
@@ -36,7 +38,11 @@
 //! * The tether is a rigid rod: a slack rope (negative tension) is not modelled.
 //! * The conveyor contact model is a compact approximation (decoupled sliding and yaw
 //!   friction, no lift-off after landing, uniform pressure); it is not a contact solver.
-//! * The filter linearises once per measurement (no iterations or smoothing).
+//! * After the batch window the EKF linearises once per measurement (no iterations).
+//! * In the batch window the model is treated as deterministic: process noise only enters
+//!   the covariance, not the fit. Keep the window short when the model is approximate.
+//! * An outlier inside the first `init_samples` is found only if the model fit of those
+//!   samples exposes it (worst residual above the gate).
 
 mod body;
 pub mod dataset;

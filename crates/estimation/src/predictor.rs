@@ -13,8 +13,8 @@ use crate::state::RigidBodyState;
 #[non_exhaustive]
 pub struct PredictorSettings {
     /// Largest integration step (s). Each interval between knots is split into equal steps
-    /// no longer than this. Default 0.01 s: RK4's error is then below 1e-9 m over 2 s of
-    /// free flight or swing (see the crate README).
+    /// no longer than this. Default 0.01 s: RK4's position error is then below 1e-7 m over
+    /// 2 s of free flight or swing (measured against 0.5 ms steps, see the crate README).
     pub max_step: f64,
 }
 

@@ -20,6 +20,21 @@ fn check_estimate(e: &Estimate) -> Result<(), TestCaseError> {
     Ok(())
 }
 
+/// Every estimate of a short filtered record of `env` from `start` (1 mm / 0.5 deg).
+fn filtered(env: &Environment, start: &RigidBodyState, seed: u64) -> Vec<Estimate> {
+    let truth = synthetic::truth(env, start, 40);
+    let meas = synthetic::measure(&truth, 1e-3, 0.5f64.to_radians(), seed);
+    let mut settings = EkfSettings::default();
+    settings.batch_window = 0.06;
+    let mut ekf = Ekf::new(&BodyModel::default(), env, &settings).unwrap_or_else(|e| panic!("{e}"));
+    meas.iter()
+        .filter_map(|m| {
+            ekf.update(m).unwrap_or_else(|e| panic!("{e}"));
+            ekf.estimate().copied()
+        })
+        .collect()
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 16, ..ProptestConfig::default() })]
     #[test]
@@ -34,17 +49,8 @@ proptest! {
             linear_velocity: Vector3::new(vx, vy, vz),
             angular_velocity: Vector3::new(wx, wy, wz),
         };
-        let env = Environment::default();
-        let truth = synthetic::truth(&env, &start, 40);
-        let meas = synthetic::measure(&truth, 1e-3, 0.5f64.to_radians(), seed);
-        let mut settings = EkfSettings::default();
-        settings.batch_window = 0.06;
-        let mut ekf = Ekf::new(&BodyModel::default(), &env, &settings).unwrap_or_else(|e| panic!("{e}"));
-        for m in &meas {
-            ekf.update(m).unwrap_or_else(|e| panic!("{e}"));
-            if let Some(e) = ekf.estimate() {
-                check_estimate(e)?;
-            }
+        for e in filtered(&Environment::default(), &start, seed) {
+            check_estimate(&e)?;
         }
     }
 
@@ -62,19 +68,10 @@ proptest! {
             linear_velocity: Vector3::zeros(),
             angular_velocity: orientation * Vector3::new(wx, wy, wz),
         };
-        let env = Environment::Tether(tether);
-        let truth = synthetic::truth(&env, &start, 40);
-        let meas = synthetic::measure(&truth, 1e-3, 0.5f64.to_radians(), seed);
-        let mut settings = EkfSettings::default();
-        settings.batch_window = 0.06;
-        let mut ekf = Ekf::new(&BodyModel::default(), &env, &settings).unwrap_or_else(|e| panic!("{e}"));
-        for m in &meas {
-            ekf.update(m).unwrap_or_else(|e| panic!("{e}"));
-            if let Some(e) = ekf.estimate() {
-                check_estimate(e)?;
-                let a = e.state.position + e.state.orientation * tether.attachment;
-                prop_assert!(((a - tether.anchor).norm() - tether.length).abs() < 1e-6);
-            }
+        for e in filtered(&Environment::Tether(tether), &start, seed) {
+            check_estimate(&e)?;
+            let a = e.state.position + e.state.orientation * tether.attachment;
+            prop_assert!(((a - tether.anchor).norm() - tether.length).abs() < 1e-6);
         }
     }
 }

@@ -11,6 +11,9 @@
 //! * Measurement: `z = (p, q)`, residual `r = (p_m - p, log(q_m q^-1))` (sign of `q_m`
 //!   irrelevant), `H = [I6 0]`, noise `diag(sigma_p^2 I3, sigma_r^2 I3)`; gated by
 //!   `r^T S^-1 r <= gate_threshold`.
+//! * Start and batch window: the first `init_samples` are fitted by Gauss-Newton on the
+//!   model's flow; while a sample lies within `batch_window` of the first one, the fit is
+//!   redone (warm-started) over every accepted sample and replaces the EKF update.
 //! * Tether: after each update the pseudo-measurements `|a - anchor| - L = 0` and
 //!   `n . da/dt = 0` (noise `constraint_noise`, Joseph form), then an exact projection.
 
