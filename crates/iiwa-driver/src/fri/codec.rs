@@ -5,7 +5,7 @@
 //! Encoders write into a caller-provided 1500-byte buffer.
 //!
 //! Validation order for an incoming datagram: size (≤ 1500 bytes) → wire-level
-//! scan for truncation → protobuf decode → message id → required fields →
+//! scan for truncation → message id → protobuf decode → required fields →
 //! joint counts (7) → finiteness.
 
 use nalgebra::Vector6;
@@ -94,6 +94,23 @@ fn check_size(bytes: &[u8]) -> Result<()> {
         return Err(DriverError::DatagramTooLong { len: bytes.len() });
     }
     Ok(())
+}
+
+/// Just the header of either message: lets the id be checked before the body
+/// is interpreted (a command message decoded as a monitoring message must
+/// report a wrong id, not a wire-type clash).
+#[derive(Clone, PartialEq, prost::Message)]
+struct HeaderOnly {
+    #[prost(message, optional, tag = "1")]
+    header: Option<MessageHeader>,
+}
+
+fn check_id(bytes: &[u8], expected: u32) -> Result<()> {
+    let h = HeaderOnly::decode(bytes).map_err(malformed)?;
+    match h.header.and_then(|h| h.message_identifier) {
+        Some(found) if found != expected => Err(DriverError::WrongMessageId { expected, found }),
+        _ => Ok(()),
+    }
 }
 
 fn malformed(e: prost::DecodeError) -> DriverError {
@@ -274,6 +291,7 @@ impl MonitoringDecoder {
     pub fn decode(&mut self, bytes: &[u8]) -> Result<MonitoringSnapshot> {
         check_size(bytes)?;
         check_framing(bytes)?;
+        check_id(bytes, MONITORING_MESSAGE_ID)?;
         self.reset();
         self.scratch.merge(bytes).map_err(malformed)?;
         validate_monitoring(&self.scratch)
@@ -616,6 +634,7 @@ impl CommandDecoder {
     pub fn decode(&mut self, bytes: &[u8]) -> Result<CommandSnapshot> {
         check_size(bytes)?;
         check_framing(bytes)?;
+        check_id(bytes, COMMAND_MESSAGE_ID)?;
         let m = &mut self.scratch;
         m.header = None;
         if let Some(c) = &mut m.command_data {

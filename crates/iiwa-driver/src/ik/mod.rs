@@ -410,7 +410,7 @@ impl DifferentialIk {
             lambda2 += s.max_damping * s.max_damping * (1.0 - r * r);
         }
         // Damped null-space projector.
-        let lambda_n2 = lambda2.max(1e-4);
+        let lambda_n2 = lambda2;
         let inner = jjt + Matrix6::identity() * lambda_n2;
         let null = match inner.cholesky() {
             Some(ch) => Matrix7::identity() - j.transpose() * ch.solve(&j),
