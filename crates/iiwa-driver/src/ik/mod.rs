@@ -22,8 +22,9 @@
 //!   together with position and velocity bounds, it is relaxed (reported).
 //!   The solution is clipped to the bounds, so commands never exceed them.
 //!
-//! The solver is set up once (fixed sparsity) and only its data are updated
-//! per cycle. When Clarabel fails, the step falls back to the bound-clipped
+//! Numerically the QP is posed in joint velocities `u = Δq/dt` (rad/s), which
+//! keeps its data of order one at 1 ms cycles. The solver is set up once
+//! (fixed sparsity) and only its data are updated per cycle. When Clarabel fails, the step falls back to the bound-clipped
 //! zero step (hold) and the status says so.
 
 mod qp;
@@ -327,7 +328,8 @@ impl DifferentialIk {
         let (status, iterations) = self.qp.solve(&self.lower, &self.upper);
         for (a, input) in inputs.iter().enumerate() {
             let Some(o) = out.get_mut(a) else { continue };
-            let mut dq = JointVector::zeros();
+            // The QP variables are joint velocities (rad/s).
+            let mut velocity = JointVector::zeros();
             let mut active = 0u8;
             for i in 0..7 {
                 let k = 7 * a + i;
@@ -338,13 +340,13 @@ impl DifferentialIk {
                     0.0
                 };
                 let x = x.clamp(lo, hi);
-                if (x - lo).abs() < 1e-9 || (hi - x).abs() < 1e-9 {
+                if (x - lo).abs() < 1e-6 || (hi - x).abs() < 1e-6 {
                     active += 1;
                 }
-                dq[i] = x;
+                velocity[i] = x;
             }
-            o.q_command = input.q + dq;
-            o.velocity = dq / dt;
+            o.q_command = input.q + velocity * dt;
+            o.velocity = velocity;
             o.active_bounds = active;
             o.acceleration_relaxed = self.relaxed[7 * a..7 * a + 7].iter().any(|&r| r);
         }
@@ -419,7 +421,10 @@ impl DifferentialIk {
         let w = Matrix6::from_diagonal(&target.weights);
         let dq_rest = (input.rest - input.q) * (s.rest_gain * dt);
         let hessian = j.transpose() * w * j + Matrix7::identity() * lambda2 + null * s.rest_weight;
-        let gradient = -(j.transpose() * w * dx + null * dq_rest * s.rest_weight);
+        // The QP is posed in joint velocities (rad/s) rather than per-cycle
+        // steps: at 1 ms the steps are ~1e-4 rad and the objective ~1e-8,
+        // below Clarabel's absolute tolerances.
+        let gradient = -(j.transpose() * w * dx + null * dq_rest * s.rest_weight) / dt;
         self.qp.set_block(a, &hessian, &gradient);
 
         let limits = arm.limits();
@@ -463,8 +468,8 @@ impl DifferentialIk {
                     hi = x;
                 }
             }
-            self.lower[k] = lo;
-            self.upper[k] = hi;
+            self.lower[k] = lo / dt;
+            self.upper[k] = hi / dt;
             self.relaxed[k] = relaxed;
         }
         ArmIkOutput {
