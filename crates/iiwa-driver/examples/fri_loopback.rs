@@ -100,7 +100,9 @@ impl ControlStep for CircleTracker {
             }
             _ => self.ik_failures += 1,
         }
-        self.last_target = Some(p);
+        // The IK treats the target as the desired pose *now* and steps to where
+        // it will be one cycle later; compare the command with that.
+        self.last_target = Some(self.target_at(&center, self.t + self.dt).0);
         command.joint_position = self.q.unwrap_or(q);
     }
 }

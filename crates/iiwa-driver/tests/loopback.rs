@@ -216,3 +216,51 @@ fn client_limits_keep_the_controller_free_of_violations_and_stiffness_reaches_it
     let upper = iiwa_driver::kinematics::JointLimits::default().upper[0];
     assert!(summary.commanded_joint_range[0].max <= upper);
 }
+
+#[test]
+fn fri_sim_binary_runs_a_session_and_prints_its_summary() {
+    let mut client = client();
+    let port = client.local_addr().unwrap().port();
+    let json_path =
+        std::env::temp_dir().join(format!("fri-sim-test-{}-{port}.json", std::process::id()));
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_fri-sim"))
+        .args([
+            "--client",
+            &format!("127.0.0.1:{port}"),
+            "--period-ms",
+            "5",
+            "--duration-s",
+            "1.5",
+        ])
+        .args(["--lateness-cycles", "10", "--bind", "127.0.0.1:0", "--json"])
+        .arg(&json_path)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut app = JointSine::new(None);
+    client.run(&mut app, Duration::from_secs(6)).unwrap();
+    let output = child.wait_with_output().unwrap();
+    assert!(output.status.success());
+    let summary: SimSummary = serde_json::from_slice(&output.stdout).unwrap();
+    let from_file: SimSummary =
+        serde_json::from_str(&std::fs::read_to_string(&json_path).unwrap()).unwrap();
+    let _ = std::fs::remove_file(&json_path);
+    assert_eq!(summary, from_file);
+    assert!(summary
+        .states_reached
+        .iter()
+        .any(|s| s == "COMMANDING_ACTIVE"));
+    assert_eq!(
+        summary.states_reached.last().map(String::as_str),
+        Some("IDLE")
+    );
+    assert_eq!(summary.sequence_errors, 0);
+    assert_eq!(summary.decode_errors, 0);
+    assert_eq!(summary.commanded_joint_range.len(), 7);
+    // Bad arguments are refused with a usage message.
+    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_fri-sim"))
+        .args(["--period-ms", "0", "--client", "127.0.0.1:1"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+}

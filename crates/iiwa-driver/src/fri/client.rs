@@ -166,6 +166,22 @@ pub struct ClientStats {
     pub turnaround: RunningStats,
 }
 
+/// Passes an overlay through when the robot's client command mode allows it
+/// and it is finite; otherwise drops it and counts it as ignored.
+fn gate_overlay<const N: usize>(
+    overlay: Option<nalgebra::SVector<f64, N>>,
+    allowed: bool,
+    ignored: &mut u64,
+) -> Option<nalgebra::SVector<f64, N>> {
+    let value = overlay?;
+    if allowed && value.iter().all(|x| x.is_finite()) {
+        Some(value)
+    } else {
+        *ignored += 1;
+        None
+    }
+}
+
 /// An FRI client bound to a UDP port.
 #[derive(Debug)]
 pub struct FriClient {
@@ -373,24 +389,9 @@ impl FriClient {
                 self.stats.step_clamped += u64::from(report.step_clamped > 0);
                 self.stats.refused += u64::from(report.refused);
                 let mode = snap.client_command_mode;
-                match (cmd.wrench, mode) {
-                    (Some(w), Some(ClientCommandMode::Wrench))
-                        if w.iter().all(|x| x.is_finite()) =>
-                    {
-                        wrench = Some(w)
-                    }
-                    (Some(_), _) => self.stats.overlays_ignored += 1,
-                    (None, _) => {}
-                }
-                match (cmd.torque, mode) {
-                    (Some(t), Some(ClientCommandMode::Torque))
-                        if t.iter().all(|x| x.is_finite()) =>
-                    {
-                        torque = Some(t)
-                    }
-                    (Some(_), _) => self.stats.overlays_ignored += 1,
-                    (None, _) => {}
-                }
+                let ignored = &mut self.stats.overlays_ignored;
+                wrench = gate_overlay(cmd.wrench, mode == Some(ClientCommandMode::Wrench), ignored);
+                torque = gate_overlay(cmd.torque, mode == Some(ClientCommandMode::Torque), ignored);
                 q
             }
             SessionState::CommandingWait => snap.ipo_position.unwrap_or(echo_commanded),

@@ -529,7 +529,7 @@ fn encode_into<M: Message>(msg: &M, out: &mut DatagramBuffer) -> Result<usize> {
 // Command message (client → controller)
 // ---------------------------------------------------------------------------
 
-/// What a client sends in one command message.
+/// One command message: what a client sends and what the controller decodes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CommandFrame {
     /// The client's own `sequenceCounter`.
@@ -598,21 +598,6 @@ impl CommandEncoder {
     }
 }
 
-/// A validated command message, as the controller sees it.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CommandSnapshot {
-    /// The client's `sequenceCounter`.
-    pub sequence_counter: u32,
-    /// The monitoring `sequenceCounter` being answered.
-    pub reflected_sequence_counter: u32,
-    /// Joint position command, rad.
-    pub joint_position: Option<JointVector>,
-    /// Wrench overlay (N, N·m).
-    pub wrench: Option<Vector6<f64>>,
-    /// Joint torque overlay, N·m.
-    pub torque: Option<JointVector>,
-}
-
 /// Decodes command datagrams, reusing one scratch message.
 #[derive(Debug, Default)]
 pub struct CommandDecoder {
@@ -631,7 +616,7 @@ impl CommandDecoder {
     /// `DatagramTooLong`, `Truncated`, `Malformed`, `WrongMessageId`,
     /// `MissingField` (header fields), `WrongJointCount` (joint arrays ≠ 7,
     /// wrench ≠ 6), `NonFinite`.
-    pub fn decode(&mut self, bytes: &[u8]) -> Result<CommandSnapshot> {
+    pub fn decode(&mut self, bytes: &[u8]) -> Result<CommandFrame> {
         check_size(bytes)?;
         check_framing(bytes)?;
         check_id(bytes, COMMAND_MESSAGE_ID)?;
@@ -653,7 +638,7 @@ impl CommandDecoder {
 }
 
 /// Validates a decoded command message (see [`CommandDecoder::decode`]).
-pub fn validate_command(m: &FriCommandMessage) -> Result<CommandSnapshot> {
+pub fn validate_command(m: &FriCommandMessage) -> Result<CommandFrame> {
     let (sequence_counter, reflected_sequence_counter) =
         header_fields(m.header.as_ref(), COMMAND_MESSAGE_ID)?;
     let c = m.command_data.as_ref();
@@ -683,7 +668,7 @@ pub fn validate_command(m: &FriCommandMessage) -> Result<CommandSnapshot> {
             Some(Vector6::from_column_slice(w))
         }
     };
-    Ok(CommandSnapshot {
+    Ok(CommandFrame {
         sequence_counter,
         reflected_sequence_counter,
         joint_position,
@@ -737,7 +722,7 @@ mod tests {
             let back = dec.decode(&buf[..n]).unwrap();
             assert_eq!(
                 back,
-                CommandSnapshot {
+                CommandFrame {
                     sequence_counter: 5,
                     reflected_sequence_counter: 9,
                     joint_position: frame.joint_position,

@@ -133,6 +133,9 @@ impl IkSettings {
 }
 
 /// A Cartesian target for one arm's tool frame, in world coordinates.
+///
+/// `pose` is the desired pose at the current time and `twist` its velocity;
+/// the step aims at where the target will be one cycle later.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ArmTarget {
     /// Desired tool pose.
