@@ -65,9 +65,10 @@
 //! one-step map and the integration restarts there in the new regime.
 //!
 //! Accuracy: halving `h` changes the impulse by ~1e-8 relative at the default
-//! `N = 32` for sticking and planar slipping impacts (fourth order) and by
-//! < 1e-4 where the slip direction turns (first order in the turning part);
-//! see the `convergence` integration test.
+//! `N = 32` for sticking and planar slipping impacts (fourth order). Where the
+//! slip direction turns, the scheme is only first order: over 1463 random 3D
+//! collisions the change was 5e-7 (median) and 1.7e-3 (worst), above 1e-4 in
+//! 6 % of them; see the `convergence` integration test.
 
 use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
@@ -83,7 +84,8 @@ use crate::outcome::{ImpactOutcome, ImpactPhase, ImpactTrace, ModelKind, SlipMod
 pub struct CompliantSettings {
     /// Runge–Kutta steps per quarter period of the fastest virtual spring
     /// (≈ steps per compression phase). ≥ 4. Default 32, at which halving the
-    /// step changes the impulse by far less than 1e-4 relative.
+    /// step changes the impulse by ~1e-8 relative when the slip direction
+    /// does not turn, and by up to ~2e-3 (first order) when it does.
     pub steps_per_quarter_period: usize,
     /// Upper bound on the number of steps (including event sub-steps) before
     /// [`ImpactError::StepLimit`]. Default 100 000.
@@ -95,7 +97,7 @@ pub struct CompliantSettings {
 impl Default for CompliantSettings {
     fn default() -> Self {
         Self {
-            steps_per_quarter_period: 64,
+            steps_per_quarter_period: 32,
             max_steps: 100_000,
             record_trace: true,
         }
@@ -170,8 +172,8 @@ impl State {
 struct SlipStart {
     /// Relaxation rate at the step start.
     k0: f64,
-    /// Direction of the tangential velocity at the step start, if non-zero.
-    psi0: Option<f64>,
+    /// Unit tangential velocity at the step start, if non-zero.
+    vhat0: Option<Vector2<f64>>,
     /// Angle from that velocity to the deformation direction.
     delta0: f64,
     /// Deformation direction at the step start.
@@ -291,11 +293,13 @@ impl Problem {
     /// Step-start quantities of the slip-direction relaxation.
     fn slip_start(&self, s: &State, phase: ImpactPhase) -> SlipStart {
         let v = self.velocity(s);
-        let psi0 = (v.x != 0.0 || v.y != 0.0).then(|| v.y.atan2(v.x));
+        let vt = Vector2::new(v.x, v.y);
+        let speed = vt.norm();
+        let vhat0 = (speed > 0.0).then(|| vt / speed);
         SlipStart {
             k0: self.relaxation_rate(s, phase),
-            psi0,
-            delta0: psi0.map_or(0.0, |p| wrap_angle(s.dir.y.atan2(s.dir.x) - p)),
+            vhat0,
+            delta0: vhat0.map_or(0.0, |u| signed_angle(&u, &s.dir)),
             dir: s.dir,
         }
     }
@@ -322,20 +326,22 @@ impl Problem {
         if vt.norm() == 0.0 || t <= 0.0 {
             return start.dir;
         }
-        let psi = vt.y.atan2(vt.x);
-        let (psi0, delta0) = match start.psi0 {
-            Some(psi0) => (psi0, start.delta0),
-            None => (psi, wrap_angle(start.dir.y.atan2(start.dir.x) - psi)),
+        let vhat = vt / vt.norm();
+        let (turn, delta0) = match start.vhat0 {
+            Some(u) => (signed_angle(&u, &vhat), start.delta0),
+            None => (0.0, signed_angle(&vhat, &start.dir)),
         };
-        let turn = wrap_angle(psi - psi0);
         let k_stage = self.relaxation_rate(stage, phase);
         let x = 0.5 * t * (start.k0 + k_stage);
-        let decay = if x.is_finite() { (-x).exp() } else { 0.0 };
+        // e^{−40} ≈ 4e−18: below that the memory of δ₀ is gone.
+        let decay = if x < 40.0 { (-x).exp() } else { 0.0 };
         // The lag term uses the local rate, so that it tends to the local
         // quasi-steady lag −ψ'/k(t) in the stiff limit.
         let xl = t * k_stage;
         let phi1 = if !xl.is_finite() {
             0.0
+        } else if xl > 40.0 {
+            1.0 / xl
         } else if xl > 1e-12 {
             -(-xl).exp_m1() / xl
         } else {
@@ -353,8 +359,8 @@ impl Problem {
             // turning to lag behind, relax towards the new direction.
             2.0 * ((0.5 * wrap_angle(delta0 - turn)).tan() * decay).atan()
         };
-        let (sn, cs) = (psi + delta).sin_cos();
-        Vector2::new(cs, sn)
+        let (sn, cs) = delta.sin_cos();
+        Vector2::new(cs * vhat.x - sn * vhat.y, sn * vhat.x + cs * vhat.y)
     }
 
     /// Puts `a` on the cone `|a| = μηy` keeping its direction (when
@@ -486,6 +492,11 @@ pub fn solve_compliant(
         ModelKind::Compliant,
         trace,
     ))
+}
+
+/// Signed angle from unit vector `from` to unit vector `to`, in (−π, π].
+fn signed_angle(from: &Vector2<f64>, to: &Vector2<f64>) -> f64 {
+    (from.x * to.y - from.y * to.x).atan2(from.dot(to))
 }
 
 /// Wraps an angle to (−π, π].
