@@ -1,1 +1,123 @@
 //! Sparse symmetric linear algebra for the KKT systems of the solvers.
+//!
+//! The interior-point method factorises, at every iterate, the symmetric
+//! indefinite matrix
+//!
+//! ```text
+//! K = [ W + Σ + δ_w I     Aᵀ   ]
+//!     [       A        −δ_c I  ]
+//! ```
+//!
+//! and needs its inertia (how many positive, negative and zero eigenvalues)
+//! to decide whether the step is a descent direction. [`SymmetricFactor`] is
+//! the backend seam: symbolic analysis once per sparsity pattern, a numeric
+//! factorisation per iterate that reports the [`Inertia`], and an in-place
+//! solve.
+//!
+//! The shipped backend, [`SimplicialLdlt`], is a simplicial up-looking
+//! `L D Lᵀ` with 1×1 pivots (the QDLDL algorithm) on a fill-reducing order:
+//! faer's approximate minimum degree (AMD) followed by a *block-respecting*
+//! post-pass that eliminates every "primal" node before the "dual" nodes it
+//! couples to (see [`ordering`]). Why this design:
+//! - Sylvester's law of inertia makes the signs of `D` the exact inertia of
+//!   `K` whenever the factorisation exists, so the inertia correction of the
+//!   IPM reads it directly from `D`, as Ipopt does with MA27/MUMPS;
+//! - the KKT matrices of the trajectory problems are banded or
+//!   block-banded, where a simplicial factor with an AMD order is
+//!   within a small factor of a supernodal one and far simpler;
+//! - the symbolic work (ordering, elimination tree, column counts, the map
+//!   from input entries to factor slots) is done once, and re-factorisations
+//!   allocate nothing.
+//!
+//! Limitation: without dynamic (Bunch-Kaufman) pivoting a zero pivot stops
+//! the factorisation; it is reported as a singular matrix (`zero > 0`), and
+//! the IPM then regularises (`δ_w`, `δ_c`) or re-analyses with the offending
+//! primal node moved after its dual neighbours ([`SimplicialLdlt::defer`]).
+
+// Index loops over several parallel arrays are the clearest form of
+// the numerical kernels here.
+#![allow(clippy::needless_range_loop)]
+
+pub mod ldlt;
+pub mod ordering;
+pub mod symmetric;
+
+pub use ldlt::SimplicialLdlt;
+pub use symmetric::SymmetricPattern;
+
+use thiserror::Error;
+
+/// Numbers of positive, negative and zero pivots of `D` in `K = L D Lᵀ`,
+/// equal to the numbers of eigenvalues of `K` of each sign.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Inertia {
+    /// Positive eigenvalues.
+    pub positive: usize,
+    /// Negative eigenvalues.
+    pub negative: usize,
+    /// Zero (numerically singular) eigenvalues; when non-zero the
+    /// factorisation stopped at the first zero pivot and cannot be used.
+    pub zero: usize,
+}
+
+impl Inertia {
+    /// True when the factor is usable and has exactly `positive` and
+    /// `negative` eigenvalues of each sign.
+    pub fn is(&self, positive: usize, negative: usize) -> bool {
+        self.zero == 0 && self.positive == positive && self.negative == negative
+    }
+}
+
+/// Failures of the sparse linear algebra.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum LinSolveError {
+    /// The sparsity pattern is malformed (index out of range, not square).
+    #[error("invalid sparsity pattern: {0}")]
+    InvalidPattern(String),
+    /// A value array or right-hand side has the wrong length.
+    #[error("expected {expected} values, got {got}")]
+    WrongLength {
+        /// Expected length.
+        expected: usize,
+        /// Actual length.
+        got: usize,
+    },
+    /// A matrix value is NaN or infinite.
+    #[error("non-finite matrix value at entry {0}")]
+    NonFinite(usize),
+    /// `factor` was called before `analyse`, or `solve_in_place` before a
+    /// successful non-singular `factor`.
+    #[error("the factorisation is not available: {0}")]
+    NotFactored(&'static str),
+    /// The fill-reducing ordering failed.
+    #[error("ordering failed: {0}")]
+    Ordering(String),
+}
+
+/// A sparse symmetric (indefinite) factorisation backend.
+///
+/// Lifecycle: [`analyse`](Self::analyse) once per pattern, then
+/// [`factor`](Self::factor) per set of values, then any number of
+/// [`solve_in_place`](Self::solve_in_place).
+pub trait SymmetricFactor {
+    /// Symbolic analysis of a symmetric pattern (ordering, elimination tree,
+    /// storage). Values later passed to `factor` follow the pattern's
+    /// entry order.
+    ///
+    /// # Errors
+    /// [`LinSolveError::InvalidPattern`] or [`LinSolveError::Ordering`].
+    fn analyse(&mut self, pattern: &SymmetricPattern) -> Result<(), LinSolveError>;
+
+    /// Numeric factorisation; returns the inertia read from `D`.
+    ///
+    /// # Errors
+    /// Wrong length, non-finite values, or no prior analysis.
+    fn factor(&mut self, values: &[f64]) -> Result<Inertia, LinSolveError>;
+
+    /// Solves `K x = b` in place (`rhs` holds `b` on entry, `x` on exit).
+    ///
+    /// # Errors
+    /// Wrong length, or no usable factorisation.
+    fn solve_in_place(&self, rhs: &mut [f64]) -> Result<(), LinSolveError>;
+}

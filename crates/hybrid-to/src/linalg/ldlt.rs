@@ -1,0 +1,387 @@
+//! Simplicial up-looking `L D Lᵀ` factorisation with 1×1 pivots (the QDLDL
+//! algorithm), on a block-respecting AMD order.
+
+use super::ordering::{amd_order, block_respecting_order, NodeClass};
+use super::{Inertia, LinSolveError, SymmetricFactor, SymmetricPattern};
+use std::cell::RefCell;
+
+const NONE: usize = usize::MAX;
+
+/// Sparse `P K Pᵀ = L D Lᵀ` with a unit lower-triangular `L` and a diagonal
+/// `D`. See the [module docs](super) for the design and its limitation.
+#[derive(Debug, Clone, Default)]
+pub struct SimplicialLdlt {
+    n: usize,
+    classes: Vec<NodeClass>,
+    /// Relative zero-pivot threshold: `|d_k| ≤ tol · max_j |K_kj|` is zero.
+    zero_pivot_tolerance: f64,
+    analysed: bool,
+    factored: bool,
+    /// `perm[k]` = original index of pivot `k`; `iperm` its inverse.
+    perm: Vec<usize>,
+    iperm: Vec<usize>,
+    /// Permuted upper triangle in CSC.
+    a_colptr: Vec<usize>,
+    a_rowidx: Vec<usize>,
+    a_values: Vec<f64>,
+    /// Slot in `a_values` of each input entry.
+    entry_slot: Vec<usize>,
+    /// Original row of each input entry (for row maxima).
+    entry_rows: Vec<(usize, usize)>,
+    row_max: Vec<f64>,
+    etree: Vec<usize>,
+    l_colptr: Vec<usize>,
+    l_rowidx: Vec<usize>,
+    l_values: Vec<f64>,
+    d: Vec<f64>,
+    d_inv: Vec<f64>,
+    // Numeric workspace.
+    y_values: Vec<f64>,
+    y_used: Vec<bool>,
+    y_index: Vec<usize>,
+    elimination_buffer: Vec<usize>,
+    next_in_column: Vec<usize>,
+    scratch: RefCell<Vec<f64>>,
+    zero_pivot_node: Option<usize>,
+}
+
+impl SimplicialLdlt {
+    /// A backend with the default zero-pivot tolerance `1e-13` and all nodes
+    /// primal (plain AMD order).
+    pub fn new() -> Self {
+        Self {
+            zero_pivot_tolerance: 1e-13,
+            ..Self::default()
+        }
+    }
+
+    /// Declares the role of each node for the ordering; takes effect at the
+    /// next [`SymmetricFactor::analyse`].
+    pub fn set_node_classes(&mut self, classes: Vec<NodeClass>) {
+        self.classes = classes;
+    }
+
+    /// Marks primal node `node` as deferred (eliminated after its dual
+    /// neighbours); returns true if that changed anything (a re-analysis is
+    /// then needed).
+    pub fn defer(&mut self, node: usize) -> bool {
+        match self.classes.get_mut(node) {
+            Some(c @ NodeClass::Primal) => {
+                *c = NodeClass::DeferredPrimal;
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// The original index of the zero pivot that stopped the last
+    /// factorisation, if it stopped.
+    pub fn zero_pivot_node(&self) -> Option<usize> {
+        self.zero_pivot_node
+    }
+
+    /// Number of stored entries of `L` (below the diagonal).
+    pub fn factor_nnz(&self) -> usize {
+        self.l_rowidx.len()
+    }
+
+    /// Builds the permuted upper triangle and the map from entries to slots.
+    fn build_permuted(&mut self, pattern: &SymmetricPattern) {
+        let n = self.n;
+        let mut count = vec![0usize; n + 1];
+        let mut targets = Vec::with_capacity(pattern.nnz());
+        for (&r, &c) in pattern.rows.iter().zip(&pattern.cols) {
+            let (i, j) = (self.iperm[r], self.iperm[c]);
+            let (row, col) = (i.min(j), i.max(j));
+            count[col + 1] += 1;
+            targets.push((row, col));
+        }
+        for j in 0..n {
+            count[j + 1] += count[j];
+        }
+        self.a_colptr = count.clone();
+        self.a_rowidx = vec![0; pattern.nnz()];
+        self.a_values = vec![0.0; pattern.nnz()];
+        self.entry_slot = vec![0; pattern.nnz()];
+        let mut next = count;
+        for (k, &(row, col)) in targets.iter().enumerate() {
+            let slot = next[col];
+            next[col] += 1;
+            self.a_rowidx[slot] = row;
+            self.entry_slot[k] = slot;
+        }
+        self.entry_rows = pattern
+            .rows
+            .iter()
+            .zip(&pattern.cols)
+            .map(|(&r, &c)| (r, c))
+            .collect();
+    }
+
+    /// Elimination tree and column counts of `L` (QDLDL's `etree`).
+    fn symbolic(&mut self) {
+        let n = self.n;
+        let mut work = vec![NONE; n];
+        let mut lnz = vec![0usize; n];
+        self.etree = vec![NONE; n];
+        for j in 0..n {
+            work[j] = j;
+            for p in self.a_colptr[j]..self.a_colptr[j + 1] {
+                let mut i = self.a_rowidx[p];
+                if i == j {
+                    continue;
+                }
+                while work[i] != j {
+                    if self.etree[i] == NONE {
+                        self.etree[i] = j;
+                    }
+                    lnz[i] += 1;
+                    work[i] = j;
+                    i = self.etree[i];
+                    if i == NONE {
+                        break;
+                    }
+                }
+            }
+        }
+        self.l_colptr = Vec::with_capacity(n + 1);
+        self.l_colptr.push(0);
+        for &c in &lnz {
+            let last = self.l_colptr.last().copied().unwrap_or(0);
+            self.l_colptr.push(last + c);
+        }
+        let total = self.l_colptr.last().copied().unwrap_or(0);
+        self.l_rowidx = vec![0; total];
+        self.l_values = vec![0.0; total];
+        self.d = vec![0.0; n];
+        self.d_inv = vec![0.0; n];
+        self.y_values = vec![0.0; n];
+        self.y_used = vec![false; n];
+        self.y_index = vec![0; n];
+        self.elimination_buffer = vec![0; n];
+        self.next_in_column = vec![0; n];
+        self.scratch = RefCell::new(vec![0.0; n]);
+    }
+
+    /// The numeric up-looking factorisation; stops at the first zero pivot.
+    fn numeric(&mut self) -> Inertia {
+        let n = self.n;
+        let mut inertia = Inertia::default();
+        self.next_in_column.copy_from_slice(&self.l_colptr[..n]);
+        self.y_used.iter_mut().for_each(|u| *u = false);
+        self.y_values.iter_mut().for_each(|v| *v = 0.0);
+        for k in 0..n {
+            let mut count_y = 0;
+            self.d[k] = 0.0;
+            for p in self.a_colptr[k]..self.a_colptr[k + 1] {
+                let b = self.a_rowidx[p];
+                if b == k {
+                    self.d[k] += self.a_values[p];
+                    continue;
+                }
+                self.y_values[b] += self.a_values[p];
+                if self.y_used[b] {
+                    continue;
+                }
+                self.y_used[b] = true;
+                self.elimination_buffer[0] = b;
+                let mut count_e = 1;
+                let mut next = self.etree[b];
+                while next != NONE && next < k {
+                    if self.y_used[next] {
+                        break;
+                    }
+                    self.y_used[next] = true;
+                    self.elimination_buffer[count_e] = next;
+                    count_e += 1;
+                    next = self.etree[next];
+                }
+                while count_e > 0 {
+                    count_e -= 1;
+                    self.y_index[count_y] = self.elimination_buffer[count_e];
+                    count_y += 1;
+                }
+            }
+            for i in (0..count_y).rev() {
+                let c = self.y_index[i];
+                let slot = self.next_in_column[c];
+                let y_c = self.y_values[c];
+                for j in self.l_colptr[c]..slot {
+                    self.y_values[self.l_rowidx[j]] -= self.l_values[j] * y_c;
+                }
+                self.l_rowidx[slot] = k;
+                let l = y_c * self.d_inv[c];
+                self.l_values[slot] = l;
+                self.d[k] -= y_c * l;
+                self.next_in_column[c] += 1;
+                self.y_values[c] = 0.0;
+                self.y_used[c] = false;
+            }
+            let dk = self.d[k];
+            let threshold = self.zero_pivot_tolerance * self.row_max[self.perm[k]];
+            if dk.abs() <= threshold || dk == 0.0 || !dk.is_finite() {
+                inertia.zero += 1;
+                self.zero_pivot_node = Some(self.perm[k]);
+                return inertia;
+            }
+            if dk > 0.0 {
+                inertia.positive += 1;
+            } else {
+                inertia.negative += 1;
+            }
+            self.d_inv[k] = 1.0 / dk;
+        }
+        inertia
+    }
+}
+
+impl SymmetricFactor for SimplicialLdlt {
+    fn analyse(&mut self, pattern: &SymmetricPattern) -> Result<(), LinSolveError> {
+        pattern.validate()?;
+        self.analysed = false;
+        self.factored = false;
+        self.n = pattern.dim;
+        if self.zero_pivot_tolerance <= 0.0 {
+            self.zero_pivot_tolerance = 1e-13;
+        }
+        self.classes.resize(self.n, NodeClass::Primal);
+        let amd = amd_order(pattern)?;
+        self.perm = block_respecting_order(&amd, &pattern.adjacency(), &self.classes);
+        self.iperm = vec![0; self.n];
+        for (k, &v) in self.perm.iter().enumerate() {
+            self.iperm[v] = k;
+        }
+        self.build_permuted(pattern);
+        self.row_max = vec![0.0; self.n];
+        self.symbolic();
+        self.analysed = true;
+        Ok(())
+    }
+
+    fn factor(&mut self, values: &[f64]) -> Result<Inertia, LinSolveError> {
+        if !self.analysed {
+            return Err(LinSolveError::NotFactored("factor called before analyse"));
+        }
+        if values.len() != self.entry_slot.len() {
+            return Err(LinSolveError::WrongLength {
+                expected: self.entry_slot.len(),
+                got: values.len(),
+            });
+        }
+        self.factored = false;
+        self.zero_pivot_node = None;
+        self.row_max.iter_mut().for_each(|m| *m = 0.0);
+        for (k, &v) in values.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(LinSolveError::NonFinite(k));
+            }
+            self.a_values[self.entry_slot[k]] = v;
+            let (r, c) = self.entry_rows[k];
+            self.row_max[r] = self.row_max[r].max(v.abs());
+            self.row_max[c] = self.row_max[c].max(v.abs());
+        }
+        let inertia = self.numeric();
+        self.factored = inertia.zero == 0;
+        Ok(inertia)
+    }
+
+    fn solve_in_place(&self, rhs: &mut [f64]) -> Result<(), LinSolveError> {
+        if !self.factored {
+            return Err(LinSolveError::NotFactored("no non-singular factorisation"));
+        }
+        if rhs.len() != self.n {
+            return Err(LinSolveError::WrongLength {
+                expected: self.n,
+                got: rhs.len(),
+            });
+        }
+        let mut scratch = self.scratch.borrow_mut();
+        let x = scratch.as_mut_slice();
+        for (k, &p) in self.perm.iter().enumerate() {
+            x[k] = rhs[p];
+        }
+        for i in 0..self.n {
+            let xi = x[i];
+            for j in self.l_colptr[i]..self.l_colptr[i + 1] {
+                x[self.l_rowidx[j]] -= self.l_values[j] * xi;
+            }
+        }
+        for (xi, di) in x.iter_mut().zip(&self.d_inv) {
+            *xi *= di;
+        }
+        for i in (0..self.n).rev() {
+            let mut xi = x[i];
+            for j in self.l_colptr[i]..self.l_colptr[i + 1] {
+                xi -= self.l_values[j] * x[self.l_rowidx[j]];
+            }
+            x[i] = xi;
+        }
+        for (k, &p) in self.perm.iter().enumerate() {
+            rhs[p] = x[k];
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn kkt_example() -> (SymmetricPattern, Vec<f64>) {
+        // [ 4 1 | 1 ]
+        // [ 1 3 | 1 ]
+        // [ 1 1 | 0 ]   one constraint: inertia (2, 1, 0)
+        let pattern = SymmetricPattern {
+            dim: 3,
+            rows: vec![0, 1, 1, 2, 2, 2],
+            cols: vec![0, 0, 1, 0, 1, 2],
+        };
+        (pattern, vec![4.0, 1.0, 3.0, 1.0, 1.0, 0.0])
+    }
+
+    #[test]
+    fn solves_an_indefinite_kkt_system_and_reads_inertia() {
+        let (pattern, values) = kkt_example();
+        let mut f = SimplicialLdlt::new();
+        f.set_node_classes(vec![NodeClass::Primal, NodeClass::Primal, NodeClass::Dual]);
+        f.analyse(&pattern).unwrap();
+        let inertia = f.factor(&values).unwrap();
+        assert!(inertia.is(2, 1), "{inertia:?}");
+        let x_true = [1.0, -2.0, 0.5];
+        let mut b = vec![0.0; 3];
+        pattern.symmetric_matvec(&values, &x_true, &mut b);
+        f.solve_in_place(&mut b).unwrap();
+        for (a, e) in b.iter().zip(x_true) {
+            assert!((a - e).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn zero_pivot_is_reported_as_singular() {
+        let pattern = SymmetricPattern {
+            dim: 2,
+            rows: vec![0, 1],
+            cols: vec![0, 1],
+        };
+        let mut f = SimplicialLdlt::new();
+        f.analyse(&pattern).unwrap();
+        let inertia = f.factor(&[1.0, 0.0]).unwrap();
+        assert_eq!(inertia.zero, 1);
+        assert!(f.solve_in_place(&mut [1.0, 1.0]).is_err());
+    }
+
+    #[test]
+    fn rejects_bad_input() {
+        let bad = SymmetricPattern {
+            dim: 2,
+            rows: vec![0, 2],
+            cols: vec![0, 1],
+        };
+        assert!(SimplicialLdlt::new().analyse(&bad).is_err());
+        let (pattern, _) = kkt_example();
+        let mut f = SimplicialLdlt::new();
+        f.analyse(&pattern).unwrap();
+        assert!(f.factor(&[1.0; 5]).is_err());
+        assert!(f.factor(&[f64::NAN, 0.0, 1.0, 1.0, 1.0, 1.0]).is_err());
+    }
+}

@@ -1,0 +1,329 @@
+//! The primal-dual KKT system: its sparse pattern (built once), assembly
+//! per iterate, inertia correction and the solve with iterative refinement.
+//!
+//! Unknowns are ordered `[w; y]` with `w = (x, s)` (variables, then one
+//! slack per inequality row) and `y` the constraint multipliers:
+//!
+//! ```text
+//! [ W + Σ + δ_w I    Aᵀ    ] [Δw]     [ r_w ]
+//! [      A         −δ_c I  ] [Δy] = − [ r_c ]      A = [ J  −E ]
+//! ```
+
+use super::layout::Layout;
+use crate::linalg::ordering::NodeClass;
+use crate::linalg::{Inertia, LinSolveError, SimplicialLdlt, SymmetricFactor, SymmetricPattern};
+use crate::nlp::NlpDims;
+use std::collections::HashMap;
+
+const NONE: usize = usize::MAX;
+
+/// Ipopt's inertia-correction constants (`IpPDPerturbationHandler`).
+const DELTA_W_MIN: f64 = 1e-20;
+const DELTA_W_INIT: f64 = 1e-4;
+const KAPPA_W_MINUS: f64 = 1.0 / 3.0;
+const KAPPA_W_PLUS: f64 = 8.0;
+const KAPPA_W_PLUS_BAR: f64 = 100.0;
+const DELTA_C_BASE: f64 = 1e-8;
+const DELTA_C_EXPONENT: f64 = 0.25;
+/// Re-analyses allowed per factorisation to defer zero-diagonal nodes.
+const MAX_DEFERRALS: usize = 8;
+
+/// The outcome of a regularised factorisation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Regularisation {
+    /// Primal regularisation used.
+    pub delta_w: f64,
+    /// Dual regularisation used.
+    pub delta_c: f64,
+    /// Factorisations tried.
+    pub attempts: usize,
+}
+
+/// KKT pattern, values, factor and buffers; allocated once per problem.
+pub(crate) struct Kkt {
+    nw: usize,
+    m: usize,
+    pattern: SymmetricPattern,
+    values: Vec<f64>,
+    hess_slot: Vec<usize>,
+    jac_slot: Vec<usize>,
+    slack_slot: Vec<(usize, usize)>,
+    factor: SimplicialLdlt,
+    delta_w_last: f64,
+    residual: Vec<f64>,
+    correction: Vec<f64>,
+    rhs_copy: Vec<f64>,
+}
+
+impl Kkt {
+    /// Builds the pattern of the KKT matrix for `dims` and `layout`.
+    pub fn new(dims: &NlpDims, layout: &Layout) -> Result<Self, LinSolveError> {
+        let nw = layout.nw;
+        let m = dims.m;
+        let dim = nw + m;
+        let mut rows: Vec<usize> = (0..dim).collect();
+        let mut cols: Vec<usize> = (0..dim).collect();
+        let mut index: HashMap<(usize, usize), usize> = HashMap::new();
+        let mut hess_slot = Vec::with_capacity(dims.hessian.nnz());
+        for (&r, &c) in dims.hessian.rows.iter().zip(&dims.hessian.cols) {
+            if layout.is_fixed(r) || layout.is_fixed(c) || r >= dims.n || c >= dims.n {
+                hess_slot.push(NONE);
+            } else if r == c {
+                hess_slot.push(r);
+            } else {
+                let key = (r.max(c), r.min(c));
+                let slot = *index.entry(key).or_insert_with(|| {
+                    rows.push(key.0);
+                    cols.push(key.1);
+                    rows.len() - 1
+                });
+                hess_slot.push(slot);
+            }
+        }
+        let mut jac_slot = Vec::with_capacity(dims.jacobian.nnz());
+        for (&r, &c) in dims.jacobian.rows.iter().zip(&dims.jacobian.cols) {
+            if layout.is_fixed(c) || r >= m || c >= dims.n {
+                jac_slot.push(NONE);
+            } else {
+                let key = (nw + r, c);
+                let slot = *index.entry(key).or_insert_with(|| {
+                    rows.push(key.0);
+                    cols.push(key.1);
+                    rows.len() - 1
+                });
+                jac_slot.push(slot);
+            }
+        }
+        let mut slack_slot = Vec::new();
+        for (r, &k) in layout.row_slack.iter().enumerate() {
+            if k != NONE {
+                rows.push(nw + r);
+                cols.push(k);
+                slack_slot.push((r, rows.len() - 1));
+            }
+        }
+        let pattern = SymmetricPattern { dim, rows, cols };
+        let mut factor = SimplicialLdlt::new();
+        let mut classes = vec![NodeClass::Primal; dim];
+        classes[nw..].iter_mut().for_each(|c| *c = NodeClass::Dual);
+        factor.set_node_classes(classes);
+        factor.analyse(&pattern)?;
+        let nnz = pattern.nnz();
+        Ok(Self {
+            nw,
+            m,
+            pattern,
+            values: vec![0.0; nnz],
+            hess_slot,
+            jac_slot,
+            slack_slot,
+            factor,
+            delta_w_last: 0.0,
+            residual: vec![0.0; dim],
+            correction: vec![0.0; dim],
+            rhs_copy: vec![0.0; dim],
+        })
+    }
+
+    /// Dimension `nw + m`.
+    pub fn dim(&self) -> usize {
+        self.nw + self.m
+    }
+
+    /// Forgets the regularisation history (new solve).
+    pub fn reset(&mut self) {
+        self.delta_w_last = 0.0;
+    }
+
+    /// Writes the matrix for Hessian values `hess` (scaled by
+    /// `hess_factor`), Jacobian values `jac`, diagonal `sigma` (length
+    /// `nw`; fixed variables get 1) and the regularisations.
+    fn assemble(
+        &mut self,
+        hess: &[f64],
+        hess_factor: f64,
+        jac: &[f64],
+        sigma: &[f64],
+        delta_w: f64,
+        delta_c: f64,
+    ) {
+        self.values.iter_mut().for_each(|v| *v = 0.0);
+        for (i, s) in sigma.iter().enumerate().take(self.nw) {
+            self.values[i] = s + delta_w;
+        }
+        for r in 0..self.m {
+            self.values[self.nw + r] = -delta_c;
+        }
+        if hess_factor != 0.0 {
+            for (&slot, &h) in self.hess_slot.iter().zip(hess) {
+                if slot != NONE {
+                    self.values[slot] += hess_factor * h;
+                }
+            }
+        }
+        for (&slot, &j) in self.jac_slot.iter().zip(jac) {
+            if slot != NONE {
+                self.values[slot] += j;
+            }
+        }
+        for &(_, slot) in &self.slack_slot {
+            self.values[slot] = -1.0;
+        }
+    }
+
+    /// Factorises once; on a zero pivot at a primal node, defers that node
+    /// and re-analyses (a structural fix, kept for later iterations).
+    fn factor_once(&mut self) -> Result<Inertia, LinSolveError> {
+        let mut inertia = self.factor.factor(&self.values)?;
+        let mut deferrals = 0;
+        while inertia.zero > 0 && deferrals < MAX_DEFERRALS {
+            let Some(node) = self.factor.zero_pivot_node() else {
+                break;
+            };
+            if node >= self.nw || !self.factor.defer(node) {
+                break;
+            }
+            self.factor.analyse(&self.pattern)?;
+            inertia = self.factor.factor(&self.values)?;
+            deferrals += 1;
+        }
+        Ok(inertia)
+    }
+
+    /// Factorises without regularisation (least-squares multipliers).
+    pub fn factor_plain(&mut self, input: &KktInput<'_>) -> Result<Inertia, LinSolveError> {
+        self.assemble(
+            input.hess,
+            input.hess_factor,
+            input.jac,
+            input.sigma,
+            0.0,
+            0.0,
+        );
+        self.factor_once()
+    }
+
+    /// Factorises with Ipopt's inertia correction: the inertia must be
+    /// `(nw, m, 0)`. Returns `None` when `δ_w` exceeds `max_delta_w`.
+    pub fn factor_with_correction(
+        &mut self,
+        input: &KktInput<'_>,
+        mu: f64,
+        max_delta_w: f64,
+    ) -> Result<Option<Regularisation>, LinSolveError> {
+        let (nw, m) = (self.nw, self.m);
+        let mut delta_w = 0.0;
+        let mut delta_c = 0.0;
+        let mut attempts = 1;
+        self.assemble(
+            input.hess,
+            input.hess_factor,
+            input.jac,
+            input.sigma,
+            0.0,
+            0.0,
+        );
+        let mut inertia = self.factor_once()?;
+        if inertia.is(nw, m) {
+            return Ok(Some(Regularisation {
+                delta_w,
+                delta_c,
+                attempts,
+            }));
+        }
+        if inertia.zero > 0 && m > 0 {
+            delta_c = DELTA_C_BASE * mu.powf(DELTA_C_EXPONENT);
+            self.assemble(
+                input.hess,
+                input.hess_factor,
+                input.jac,
+                input.sigma,
+                0.0,
+                delta_c,
+            );
+            attempts += 1;
+            inertia = self.factor_once()?;
+            if inertia.is(nw, m) {
+                return Ok(Some(Regularisation {
+                    delta_w,
+                    delta_c,
+                    attempts,
+                }));
+            }
+        }
+        delta_w = if self.delta_w_last == 0.0 {
+            DELTA_W_INIT
+        } else {
+            (KAPPA_W_MINUS * self.delta_w_last).max(DELTA_W_MIN)
+        };
+        loop {
+            self.assemble(
+                input.hess,
+                input.hess_factor,
+                input.jac,
+                input.sigma,
+                delta_w,
+                delta_c,
+            );
+            attempts += 1;
+            inertia = self.factor_once()?;
+            if inertia.is(nw, m) {
+                self.delta_w_last = delta_w;
+                return Ok(Some(Regularisation {
+                    delta_w,
+                    delta_c,
+                    attempts,
+                }));
+            }
+            if inertia.zero > 0 && m > 0 && delta_c == 0.0 {
+                delta_c = DELTA_C_BASE * mu.powf(DELTA_C_EXPONENT);
+            }
+            delta_w *= if self.delta_w_last == 0.0 {
+                KAPPA_W_PLUS_BAR
+            } else {
+                KAPPA_W_PLUS
+            };
+            if delta_w > max_delta_w {
+                return Ok(None);
+            }
+        }
+    }
+
+    /// Solves `K sol = rhs` in place with up to `max_refinement` steps of
+    /// iterative refinement against the assembled (regularised) matrix.
+    pub fn solve(&mut self, rhs: &mut [f64], max_refinement: usize) -> Result<(), LinSolveError> {
+        self.rhs_copy.copy_from_slice(rhs);
+        self.factor.solve_in_place(rhs)?;
+        let scale = 1.0 + self.rhs_copy.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        for _ in 0..max_refinement {
+            self.pattern
+                .symmetric_matvec(&self.values, rhs, &mut self.residual);
+            let mut worst = 0.0f64;
+            for (r, b) in self.residual.iter_mut().zip(&self.rhs_copy) {
+                *r = b - *r;
+                worst = worst.max(r.abs());
+            }
+            if worst <= 1e-14 * scale {
+                break;
+            }
+            self.correction.copy_from_slice(&self.residual);
+            self.factor.solve_in_place(&mut self.correction)?;
+            for (x, c) in rhs.iter_mut().zip(&self.correction) {
+                *x += c;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The data a KKT matrix is assembled from.
+pub(crate) struct KktInput<'a> {
+    /// Hessian values in the problem's order.
+    pub hess: &'a [f64],
+    /// Factor on the Hessian (0 for the least-squares multiplier system).
+    pub hess_factor: f64,
+    /// Jacobian values in the problem's order.
+    pub jac: &'a [f64],
+    /// Diagonal `Σ` over `w`.
+    pub sigma: &'a [f64],
+}

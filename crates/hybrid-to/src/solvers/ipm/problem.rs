@@ -1,0 +1,197 @@
+//! The problem as the IPM core sees it: cached dimensions and bounds, an
+//! evaluation that checks finiteness, and gradient-based scaling.
+
+use crate::nlp::{EvalError, EvalOutput, EvalRequest, HessianRequest, Nlp, NlpBounds, NlpDims};
+
+/// What the IPM core iterates on: the user's problem behind scaling, or
+/// the restoration problem built on top of it.
+pub(crate) trait IpmProblem {
+    /// Sizes and sparsity (cached).
+    fn dims(&self) -> &NlpDims;
+    /// Bounds (cached, in the scaled space).
+    fn bounds(&self) -> &NlpBounds;
+    /// Evaluates at `x`; non-finite results are errors naming the quantity.
+    fn eval(
+        &mut self,
+        x: &[f64],
+        request: &EvalRequest<'_>,
+        out: &mut EvalOutput,
+    ) -> Result<(), EvalError>;
+    /// For the restoration problem: the objective of the problem being
+    /// restored at the last point whose values were evaluated.
+    fn restored_objective(&self) -> Option<f64> {
+        None
+    }
+}
+
+/// The user's problem with `f̃ = s_f f` and `g̃_i = s_i g_i`.
+pub(crate) struct ScaledNlp<'a> {
+    nlp: &'a mut dyn Nlp,
+    dims: NlpDims,
+    bounds: NlpBounds,
+    /// Objective scale `s_f`.
+    pub objective_scale: f64,
+    /// Constraint scales `s_i`.
+    pub constraint_scale: Vec<f64>,
+    lambda_buffer: Vec<f64>,
+}
+
+impl<'a> ScaledNlp<'a> {
+    /// Wraps `nlp` with unit scaling.
+    pub fn new(nlp: &'a mut dyn Nlp, dims: NlpDims, bounds: NlpBounds) -> Self {
+        let m = dims.m;
+        Self {
+            nlp,
+            dims,
+            bounds,
+            objective_scale: 1.0,
+            constraint_scale: vec![1.0; m],
+            lambda_buffer: vec![0.0; m],
+        }
+    }
+
+    /// Ipopt's gradient-based scaling: each of `f` and `g_i` is scaled so
+    /// that its largest gradient entry at `x` is at most `max_gradient`
+    /// (never scaled up). Evaluates first derivatives at `x`.
+    pub fn set_gradient_scaling(
+        &mut self,
+        x: &[f64],
+        max_gradient: f64,
+        out: &mut EvalOutput,
+    ) -> Result<(), EvalError> {
+        self.eval(x, &EvalRequest::first_order(), out)?;
+        let g_max = out.gradient.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        self.objective_scale = if g_max > max_gradient {
+            max_gradient / g_max
+        } else {
+            1.0
+        };
+        let mut row_max = vec![0.0f64; self.dims.m];
+        for (&r, v) in self.dims.jacobian.rows.iter().zip(&out.jacobian) {
+            if let Some(rm) = row_max.get_mut(r) {
+                *rm = rm.max(v.abs());
+            }
+        }
+        for (i, rm) in row_max.iter().enumerate() {
+            let s = if *rm > max_gradient {
+                max_gradient / rm
+            } else {
+                1.0
+            };
+            self.constraint_scale[i] *= s;
+            self.bounds.g_lower[i] *= s;
+            self.bounds.g_upper[i] *= s;
+        }
+        Ok(())
+    }
+}
+
+/// Returns an error naming the first non-finite entry of `values`.
+pub(crate) fn check_finite(
+    values: &[f64],
+    what: &str,
+    quantity: &str,
+    x: &[f64],
+) -> Result<(), EvalError> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(k) => Err(EvalError::NonFinite {
+            term: format!("{what}[{k}]"),
+            quantity: quantity.to_string(),
+            x: x.to_vec(),
+        }),
+    }
+}
+
+/// Checks every requested output of an evaluation for finiteness.
+pub(crate) fn check_outputs(
+    x: &[f64],
+    request: &EvalRequest<'_>,
+    out: &EvalOutput,
+) -> Result<(), EvalError> {
+    if request.objective {
+        check_finite(&[out.objective], "objective", "value", x)?;
+    }
+    if request.gradient {
+        check_finite(&out.gradient, "objective gradient", "gradient", x)?;
+    }
+    if request.constraints {
+        check_finite(&out.constraints, "constraint", "value", x)?;
+    }
+    if request.jacobian {
+        check_finite(&out.jacobian, "jacobian entry", "jacobian", x)?;
+    }
+    if request.hessian.is_some() {
+        check_finite(&out.hessian, "hessian entry", "hessian", x)?;
+    }
+    Ok(())
+}
+
+impl IpmProblem for ScaledNlp<'_> {
+    fn dims(&self) -> &NlpDims {
+        &self.dims
+    }
+
+    fn bounds(&self) -> &NlpBounds {
+        &self.bounds
+    }
+
+    fn eval(
+        &mut self,
+        x: &[f64],
+        request: &EvalRequest<'_>,
+        out: &mut EvalOutput,
+    ) -> Result<(), EvalError> {
+        let hessian = match request.hessian {
+            Some(h) => {
+                for ((b, l), s) in self
+                    .lambda_buffer
+                    .iter_mut()
+                    .zip(h.lambda)
+                    .zip(&self.constraint_scale)
+                {
+                    *b = l * s;
+                }
+                Some(HessianRequest {
+                    objective_factor: h.objective_factor * self.objective_scale,
+                    lambda: &self.lambda_buffer,
+                })
+            }
+            None => None,
+        };
+        let scaled_request = EvalRequest {
+            hessian,
+            ..*request
+        };
+        self.nlp.eval(x, &scaled_request, out)?;
+        if out.gradient.len() != self.dims.n
+            || out.constraints.len() != self.dims.m
+            || out.jacobian.len() != self.dims.jacobian.nnz()
+            || out.hessian.len() != self.dims.hessian.nnz()
+        {
+            return Err(EvalError::User {
+                term: "evaluation buffers".to_string(),
+                message: "the problem resized its output buffers".to_string(),
+            });
+        }
+        check_outputs(x, request, out)?;
+        let sf = self.objective_scale;
+        if request.objective {
+            out.objective *= sf;
+        }
+        if request.gradient {
+            out.gradient.iter_mut().for_each(|g| *g *= sf);
+        }
+        if request.constraints {
+            for (g, s) in out.constraints.iter_mut().zip(&self.constraint_scale) {
+                *g *= s;
+            }
+        }
+        if request.jacobian {
+            for (v, &r) in out.jacobian.iter_mut().zip(&self.dims.jacobian.rows) {
+                *v *= self.constraint_scale.get(r).copied().unwrap_or(1.0);
+            }
+        }
+        Ok(())
+    }
+}

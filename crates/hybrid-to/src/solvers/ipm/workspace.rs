@@ -1,0 +1,130 @@
+//! Everything the IPM core needs for one problem structure, allocated once.
+
+use super::filter::Filter;
+use super::kkt::Kkt;
+use super::layout::Layout;
+use super::log::IterationRecord;
+use crate::linalg::LinSolveError;
+use crate::nlp::{EvalOutput, NlpBounds, NlpDims};
+use std::time::Duration;
+
+/// Iterate, evaluations, directions and the KKT system of one problem.
+pub(crate) struct Workspace {
+    pub dims: NlpDims,
+    pub layout: Layout,
+    pub kkt: Kkt,
+    /// Primal iterate `w = (x, s)`.
+    pub w: Vec<f64>,
+    /// Constraint multipliers.
+    pub y: Vec<f64>,
+    /// Lower / upper bound multipliers over `w` (0 where no bound).
+    pub zl: Vec<f64>,
+    pub zu: Vec<f64>,
+    /// Evaluation at the current point, and its residual `c(w)`.
+    pub cur: EvalOutput,
+    pub c: Vec<f64>,
+    /// Trial point, its evaluation and residual.
+    pub w_trial: Vec<f64>,
+    pub trial: EvalOutput,
+    pub c_trial: Vec<f64>,
+    /// Second-order-correction residual.
+    pub c_soc: Vec<f64>,
+    /// Search direction `[Δw; Δy]` and the bound-multiplier steps.
+    pub dir: Vec<f64>,
+    pub dzl: Vec<f64>,
+    pub dzu: Vec<f64>,
+    /// Second-order-correction direction.
+    pub dir_soc: Vec<f64>,
+    /// `Σ` over `w`.
+    pub sigma: Vec<f64>,
+    /// Gradient of the barrier objective over `w`.
+    pub grad_phi: Vec<f64>,
+    /// `Aᵀ y` over `w`.
+    pub aty: Vec<f64>,
+    /// Gradient of the Lagrangian over `w`.
+    pub grad_lag: Vec<f64>,
+    pub filter: Filter,
+    /// KKT-error references of the adaptive barrier globalisation.
+    pub kkt_refs: Vec<f64>,
+    pub log: Vec<IterationRecord>,
+    pub eval_time: Duration,
+    pub linear_time: Duration,
+    /// Objective and constraint scales (1 for the restoration problem).
+    pub objective_scale: f64,
+    pub constraint_scale: Vec<f64>,
+    /// Workspace of the restoration problem, created on first use.
+    pub resto: Option<Box<Workspace>>,
+}
+
+impl Workspace {
+    /// Allocates for `dims` with the bound structure of `bounds`.
+    pub fn new(dims: &NlpDims, bounds: &NlpBounds, relax: f64) -> Result<Self, LinSolveError> {
+        let layout = Layout::new(bounds, relax);
+        let kkt = Kkt::new(dims, &layout)?;
+        let (nw, m) = (layout.nw, dims.m);
+        let dim = kkt.dim();
+        Ok(Self {
+            dims: dims.clone(),
+            layout,
+            kkt,
+            w: vec![0.0; nw],
+            y: vec![0.0; m],
+            zl: vec![0.0; nw],
+            zu: vec![0.0; nw],
+            cur: EvalOutput::new(dims),
+            c: vec![0.0; m],
+            w_trial: vec![0.0; nw],
+            trial: EvalOutput::new(dims),
+            c_trial: vec![0.0; m],
+            c_soc: vec![0.0; m],
+            dir: vec![0.0; dim],
+            dzl: vec![0.0; nw],
+            dzu: vec![0.0; nw],
+            dir_soc: vec![0.0; dim],
+            sigma: vec![0.0; nw],
+            grad_phi: vec![0.0; nw],
+            aty: vec![0.0; nw],
+            grad_lag: vec![0.0; nw],
+            filter: Filter::with_capacity(64),
+            kkt_refs: Vec::with_capacity(8),
+            log: Vec::with_capacity(256),
+            eval_time: Duration::ZERO,
+            linear_time: Duration::ZERO,
+            objective_scale: 1.0,
+            constraint_scale: vec![1.0; m],
+            resto: None,
+        })
+    }
+
+    /// True when this workspace fits a problem with `dims` and `bounds`.
+    pub fn fits(&self, dims: &NlpDims, bounds: &NlpBounds, relax: f64) -> bool {
+        if &self.dims != dims {
+            return false;
+        }
+        let other = Layout::new(bounds, relax);
+        other.row_slack == self.layout.row_slack
+            && other.has_lower == self.layout.has_lower
+            && other.has_upper == self.layout.has_upper
+            && other.fixed == self.layout.fixed
+    }
+
+    /// Installs new bound values (same structure) for a re-solve.
+    pub fn set_bounds(&mut self, bounds: &NlpBounds, relax: f64) {
+        self.layout = Layout::new(bounds, relax);
+    }
+}
+
+impl Workspace {
+    /// `(Jᵀ y)_i` including fixed columns (for their multipliers).
+    pub fn aty_full(&self, i: usize) -> f64 {
+        self.dims
+            .jacobian
+            .rows
+            .iter()
+            .zip(&self.dims.jacobian.cols)
+            .zip(&self.cur.jacobian)
+            .filter(|((_, &c), _)| c == i)
+            .map(|((&r, _), &v)| v * self.y.get(r).copied().unwrap_or(0.0))
+            .sum()
+    }
+}
