@@ -13,6 +13,13 @@
 //! it, the solvers consume it and return a [`solution::Solution`].
 //! The crate is generic: it never names a robot or an object.
 //!
+//! Problems are usually built with [`model::ProblemBuilder`]: cost and
+//! constraint terms written once over [`model::Scalar`], with exact sparse
+//! gradients, Jacobians and Lagrangian Hessians from a symbolic expression
+//! graph compiled to a flat tape (see [`model`] for the math, the mechanism
+//! and its limitations). [`derivative_check`] compares the derivatives of any
+//! [`nlp::Nlp`] with finite differences.
+//!
 //! Sizes: `n` variables, `m` constraints throughout.
 
 pub mod derivative_check;

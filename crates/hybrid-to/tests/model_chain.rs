@@ -49,3 +49,14 @@ fn chain_start_satisfies_x1_boundary() {
     // Objective is x2_N.
     assert!((out.objective - start.x[3 * 11 - 1]).abs() < 1e-14);
 }
+
+mod model_support;
+
+#[test]
+fn chain_optimum_matches_cops() {
+    // COPS 3.0 reports f* ≈ 5.0698 for nh = 100 (5.0685 in the limit).
+    let mut chain = hanging_chain(100).expect("chain");
+    let result = model_support::kkt_newton(&mut chain, 100, 1e-10).expect("newton");
+    assert!((result.objective - 5.0698).abs() < 1e-3, "{result:?}");
+    assert!(result.residual <= 1e-10 && result.iterations < 100, "{result:?}");
+}

@@ -28,6 +28,8 @@ pub struct ModelStats {
     pub full_instructions: usize,
     /// Work-array length of the full tape.
     pub full_work_len: usize,
+    /// Runs of one operation in the full tape (the evaluator's inner loops).
+    pub full_runs: usize,
     /// Structural non-zeros of the Jacobian.
     pub jacobian_nnz: usize,
     /// Structural non-zeros of the Hessian's lower triangle.
@@ -72,6 +74,11 @@ impl CompiledTape {
             .and_then(|&s| self.work.get(s as usize))
             .copied()
             .unwrap_or(f64::NAN)
+    }
+
+    /// Output slots `range` of the tape (empty when out of range).
+    fn slots(&self, range: Range<usize>) -> &[u32] {
+        self.tape.outputs.get(range).unwrap_or(&[])
     }
 }
 
@@ -356,6 +363,7 @@ impl Problem {
             first_order_instructions: first.tape.len(),
             full_instructions: full.tape.len(),
             full_work_len: full.tape.work_len(),
+            full_runs: full.tape.runs(),
             jacobian_nnz: jacobian.nnz(),
             hessian_nnz: hessian.nnz(),
         };
@@ -722,15 +730,17 @@ impl Nlp for Problem {
             out.objective = tape.value(0);
         }
         if request.constraints {
-            for (k, &r) in self.sym_rows.iter().enumerate() {
-                out.constraints[r] = tape.value(1 + k);
+            let slots = tape.slots(1..1 + self.sym_rows.len());
+            for (&r, &s) in self.sym_rows.iter().zip(slots) {
+                out.constraints[r] = tape.work[s as usize];
             }
         }
         let base = 1 + self.sym_rows.len();
         if request.gradient {
             out.gradient.iter_mut().for_each(|g| *g = 0.0);
-            for (k, &j) in self.grad_vars.iter().enumerate() {
-                out.gradient[j] = tape.value(base + k);
+            let slots = tape.slots(base..base + self.grad_vars.len());
+            for (&j, &s) in self.grad_vars.iter().zip(slots) {
+                out.gradient[j] = tape.work[s as usize];
             }
         }
         let base = base + self.grad_vars.len();
@@ -738,8 +748,9 @@ impl Nlp for Problem {
             if self.custom_jac {
                 out.jacobian.iter_mut().for_each(|v| *v = 0.0);
             }
-            for (k, &p) in self.jac_pos.iter().enumerate() {
-                out.jacobian[p] = tape.value(base + k);
+            let slots = tape.slots(base..base + self.jac_pos.len());
+            for (&p, &s) in self.jac_pos.iter().zip(slots) {
+                out.jacobian[p] = tape.work[s as usize];
             }
         }
         let base = base + self.jac_pos.len();
@@ -747,8 +758,9 @@ impl Nlp for Problem {
             if self.custom_hess {
                 out.hessian.iter_mut().for_each(|v| *v = 0.0);
             }
-            for (k, &p) in self.hess_pos.iter().enumerate() {
-                out.hessian[p] = tape.value(base + k);
+            let slots = tape.slots(base..base + self.hess_pos.len());
+            for (&p, &s) in self.hess_pos.iter().zip(slots) {
+                out.hessian[p] = tape.work[s as usize];
             }
         }
         if !self.customs.is_empty() {

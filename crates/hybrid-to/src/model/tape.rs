@@ -6,32 +6,97 @@
 //! written once at compile time, and each instruction writes one temporary.
 //! Temporaries are recycled once their last reader has run (a linear-scan
 //! register allocation), which keeps the work array small and in cache.
+//! Instructions are ordered by level (one past their deepest operand) and,
+//! within a level, by operation, so a pass is a sequence of tight loops each
+//! applying one operation (few mispredicted branches, independent work).
 //! A pass allocates nothing.
 
-use super::expr::{BinaryOp, GraphData, Node, UnaryOp};
-use super::scalar::Scalar;
+use super::expr::{sign, BinaryOp, GraphData, Node, UnaryOp};
 
-/// One tape operation; operands are work-array slots.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// One tape operation (flat, for a single jump table); operands are
+/// work-array slots, `Powi` keeps its exponent in `b`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Op {
-    Unary(UnaryOp),
+    Add,
+    Sub,
+    Mul,
+    Div,
+    Pow,
+    Atan2,
     Square,
-    Powi(i32),
-    Binary(BinaryOp),
+    Powi,
+    Neg,
+    Sqrt,
+    Exp,
+    Ln,
+    Log10,
+    Sin,
+    Cos,
+    Tan,
+    Asin,
+    Acos,
+    Atan,
+    Sinh,
+    Cosh,
+    Tanh,
+    Abs,
+    Sign,
+}
+
+impl Op {
+    fn unary(op: UnaryOp) -> Self {
+        match op {
+            UnaryOp::Neg => Self::Neg,
+            UnaryOp::Sqrt => Self::Sqrt,
+            UnaryOp::Exp => Self::Exp,
+            UnaryOp::Ln => Self::Ln,
+            UnaryOp::Log10 => Self::Log10,
+            UnaryOp::Sin => Self::Sin,
+            UnaryOp::Cos => Self::Cos,
+            UnaryOp::Tan => Self::Tan,
+            UnaryOp::Asin => Self::Asin,
+            UnaryOp::Acos => Self::Acos,
+            UnaryOp::Atan => Self::Atan,
+            UnaryOp::Sinh => Self::Sinh,
+            UnaryOp::Cosh => Self::Cosh,
+            UnaryOp::Tanh => Self::Tanh,
+            UnaryOp::Abs => Self::Abs,
+            UnaryOp::Sign => Self::Sign,
+        }
+    }
+
+    fn binary(op: BinaryOp) -> Self {
+        match op {
+            BinaryOp::Add => Self::Add,
+            BinaryOp::Sub => Self::Sub,
+            BinaryOp::Mul => Self::Mul,
+            BinaryOp::Div => Self::Div,
+            BinaryOp::Pow => Self::Pow,
+            BinaryOp::Atan2 => Self::Atan2,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy)]
 struct Instr {
-    op: Op,
     dst: u32,
     a: u32,
     b: u32,
+}
+
+/// A stretch of instructions `start..end` of one operation.
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    op: Op,
+    start: u32,
+    end: u32,
 }
 
 /// Straight-line code computing a fixed list of outputs.
 #[derive(Debug, Clone)]
 pub(crate) struct Tape {
     instrs: Vec<Instr>,
+    runs: Vec<Run>,
     /// Initial work array: zeros for inputs, constants in place.
     init: Vec<f64>,
     n_vars: usize,
@@ -88,24 +153,41 @@ impl Tape {
             }
         }
         let temp_base = init.len() as u32;
-        // Last use of every computed node (in node order = instruction order);
-        // outputs live to the end.
-        let mut last_use = vec![0u32; len];
-        let is_temp = |id: usize| {
-            matches!(
-                g.nodes[id],
-                Node::Unary(..) | Node::Powi(..) | Node::Binary(..)
-            )
-        };
-        for (id, node) in g.nodes.iter().enumerate() {
+        // Level schedule: a node runs one level after its deepest operand.
+        // Within a level the instructions are independent, so they are
+        // grouped by operation: the evaluator then runs long stretches of one
+        // operation without unpredictable branches.
+        let mut level = vec![0u32; len];
+        let mut schedule: Vec<(u32, Op, u32)> = Vec::new();
+        for id in 0..len {
             if !needed[id] {
                 continue;
             }
-            match *node {
-                Node::Unary(_, a) | Node::Powi(a, _) => last_use[a as usize] = id as u32,
+            let (op, l) = match g.nodes[id] {
+                Node::Unary(op, a) => (Op::unary(op), level[a as usize]),
+                Node::Powi(a, 2) => (Op::Square, level[a as usize]),
+                Node::Powi(a, _) => (Op::Powi, level[a as usize]),
+                Node::Binary(op, a, b) => {
+                    (Op::binary(op), level[a as usize].max(level[b as usize]))
+                }
+                _ => continue,
+            };
+            level[id] = l + 1;
+            schedule.push((l + 1, op, id as u32));
+        }
+        schedule.sort_unstable_by_key(|&(l, op, id)| (l, op as u8, id));
+        // Last use of every computed node, as a schedule position; outputs
+        // live to the end.
+        let mut last_use = vec![0u32; len];
+        for (p, &(_, _, id)) in schedule.iter().enumerate() {
+            let p = p as u32;
+            match g.nodes[id as usize] {
+                Node::Unary(_, a) | Node::Powi(a, _) => {
+                    last_use[a as usize] = last_use[a as usize].max(p)
+                }
                 Node::Binary(_, a, b) => {
-                    last_use[a as usize] = id as u32;
-                    last_use[b as usize] = id as u32;
+                    last_use[a as usize] = last_use[a as usize].max(p);
+                    last_use[b as usize] = last_use[b as usize].max(p);
                 }
                 _ => {}
             }
@@ -113,50 +195,52 @@ impl Tape {
         for &o in outputs {
             last_use[o as usize] = u32::MAX;
         }
-        // Free lists of temporaries released after each node.
-        let mut release_at: Vec<Vec<u32>> = vec![Vec::new(); len];
-        for id in 0..len {
-            if needed[id] && is_temp(id) && last_use[id] != u32::MAX {
-                let at = last_use[id].max(id as u32) as usize;
-                release_at[at].push(id as u32);
+        // Temporaries released at each schedule position (linear scan).
+        let mut release_at: Vec<Vec<u32>> = vec![Vec::new(); schedule.len()];
+        for &(_, _, id) in &schedule {
+            let at = last_use[id as usize];
+            if let Some(list) = release_at.get_mut(at as usize) {
+                list.push(id);
             }
         }
         let mut free: Vec<u32> = Vec::new();
         let mut n_temps = 0u32;
-        let mut instrs = Vec::new();
-        for id in 0..len {
-            if !needed[id] {
-                continue;
-            }
-            let (op, a, b) = match g.nodes[id] {
-                Node::Unary(op, a) => (Op::Unary(op), slot[a as usize], 0),
-                Node::Powi(a, 2) => (Op::Square, slot[a as usize], 0),
-                Node::Powi(a, n) => (Op::Powi(n), slot[a as usize], 0),
-                Node::Binary(op, a, b) => (Op::Binary(op), slot[a as usize], slot[b as usize]),
+        let mut instrs = Vec::with_capacity(schedule.len());
+        let mut runs: Vec<Run> = Vec::new();
+        for (p, &(_, op, id)) in schedule.iter().enumerate() {
+            let (a, b) = match g.nodes[id as usize] {
+                Node::Unary(_, a) => (slot[a as usize], 0),
+                // The exponent's bits ride in the second operand.
+                Node::Powi(a, n) => (slot[a as usize], n as u32),
+                Node::Binary(_, a, b) => (slot[a as usize], slot[b as usize]),
                 _ => continue,
             };
             // Operands are read before the destination is written, so a slot
             // freed by this very instruction may be its destination.
-            for &r in &release_at[id] {
-                if r as usize != id {
-                    free.push(slot[r as usize]);
-                }
+            for &r in &release_at[p] {
+                free.push(slot[r as usize]);
             }
             let dst = free.pop().unwrap_or_else(|| {
                 n_temps += 1;
                 temp_base + n_temps - 1
             });
-            slot[id] = dst;
-            instrs.push(Instr { op, dst, a, b });
-            if release_at[id].contains(&(id as u32)) {
-                // Never read (dead but needed? cannot happen for outputs).
-                free.push(dst);
+            slot[id as usize] = dst;
+            let k = instrs.len() as u32;
+            instrs.push(Instr { dst, a, b });
+            match runs.last_mut() {
+                Some(run) if run.op == op && run.end == k => run.end = k + 1,
+                _ => runs.push(Run {
+                    op,
+                    start: k,
+                    end: k + 1,
+                }),
             }
         }
         init.resize((temp_base + n_temps) as usize, 0.0);
         let outputs = outputs.iter().map(|&o| slot[o as usize]).collect();
         Self {
             instrs,
+            runs,
             init,
             n_vars,
             n_params,
@@ -186,26 +270,64 @@ impl Tape {
         work[..n].copy_from_slice(&x[..n]);
         let p = self.n_params.min(params.len());
         work[self.n_vars..self.n_vars + p].copy_from_slice(&params[..p]);
-        for ins in &self.instrs {
-            let a = work[ins.a as usize];
-            let v = match ins.op {
-                Op::Binary(op) => {
-                    let b = work[ins.b as usize];
-                    match op {
-                        BinaryOp::Add => a + b,
-                        BinaryOp::Sub => a - b,
-                        BinaryOp::Mul => a * b,
-                        BinaryOp::Div => a / b,
-                        BinaryOp::Pow => a.powf(b),
-                        BinaryOp::Atan2 => a.atan2(b),
+        for run in &self.runs {
+            let instrs = self
+                .instrs
+                .get(run.start as usize..run.end as usize)
+                .unwrap_or(&[]);
+            macro_rules! binary {
+                (|$a:ident, $b:ident| $e:expr) => {
+                    for i in instrs {
+                        let $a = work[i.a as usize];
+                        let $b = work[i.b as usize];
+                        work[i.dst as usize] = $e;
+                    }
+                };
+            }
+            macro_rules! unary {
+                (|$a:ident| $e:expr) => {
+                    for i in instrs {
+                        let $a = work[i.a as usize];
+                        work[i.dst as usize] = $e;
+                    }
+                };
+            }
+            match run.op {
+                Op::Add => binary!(|a, b| a + b),
+                Op::Sub => binary!(|a, b| a - b),
+                Op::Mul => binary!(|a, b| a * b),
+                Op::Div => binary!(|a, b| a / b),
+                Op::Pow => binary!(|a, b| a.powf(b)),
+                Op::Atan2 => binary!(|a, b| a.atan2(b)),
+                Op::Square => unary!(|a| a * a),
+                Op::Powi => {
+                    for i in instrs {
+                        work[i.dst as usize] = work[i.a as usize].powi(i.b as i32);
                     }
                 }
-                Op::Square => a * a,
-                Op::Powi(n) => Scalar::powi(a, n),
-                Op::Unary(op) => op.apply(a),
-            };
-            work[ins.dst as usize] = v;
+                Op::Neg => unary!(|a| -a),
+                Op::Sqrt => unary!(|a| a.sqrt()),
+                Op::Exp => unary!(|a| a.exp()),
+                Op::Ln => unary!(|a| a.ln()),
+                Op::Log10 => unary!(|a| a.log10()),
+                Op::Sin => unary!(|a| a.sin()),
+                Op::Cos => unary!(|a| a.cos()),
+                Op::Tan => unary!(|a| a.tan()),
+                Op::Asin => unary!(|a| a.asin()),
+                Op::Acos => unary!(|a| a.acos()),
+                Op::Atan => unary!(|a| a.atan()),
+                Op::Sinh => unary!(|a| a.sinh()),
+                Op::Cosh => unary!(|a| a.cosh()),
+                Op::Tanh => unary!(|a| a.tanh()),
+                Op::Abs => unary!(|a| a.abs()),
+                Op::Sign => unary!(|a| sign(a)),
+            }
         }
+    }
+
+    /// Number of runs of one operation (for statistics).
+    pub(crate) fn runs(&self) -> usize {
+        self.runs.len()
     }
 }
 
