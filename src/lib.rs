@@ -11,3 +11,5 @@ pub use estimation;
 pub use hybrid_to;
 pub use iiwa_driver;
 pub use impact;
+
+pub mod mmto_reference;
