@@ -267,7 +267,7 @@ fn add_constraints<'g>(rows: &mut Rows<'_, 'g>, sym: &Symbols<'g>) -> Result<(),
             .collect();
         rows.eq(&format!("C2 dynamics n={n}"), &r)?;
     }
-    for k in 0..2 {
+    for (k, centre) in WORKSPACE_CENTRES.iter().enumerate() {
         // C3 / C3': end-effector kinematics with the velocity jump on interval 3.
         for n in 0..N_INTERVALS {
             let (x0, x1) = (sym.xe[k][n], sym.xe[k][n + 1]);
@@ -297,9 +297,8 @@ fn add_constraints<'g>(rows: &mut Rows<'_, 'g>, sym: &Symbols<'g>) -> Result<(),
                 rows.geq0(&format!("C5 side{k} n={n}"), &[side])?;
             }
             // C6: workspace sphere.
-            let w = WORKSPACE_CENTRES[k];
             let mut dist = c(-R_W * R_W);
-            for (i, wi) in w.iter().enumerate() {
+            for (i, wi) in centre.iter().enumerate() {
                 dist += (sym.xe[k][n][i] - *wi).square();
             }
             rows.leq0(&format!("C6 workspace{k} n={n}"), &[dist])?;
