@@ -80,7 +80,9 @@ fn run_case(variant: Variant, scenario: Scenario, repeats: usize) -> Result<serd
         bail!("{name}: cold solve ended with {:?}", nominal.status);
     }
     let at_opt = mmto.assess(&nominal.x)?;
-    let mut warm = IpmSolver::new(warm_start_settings(1e-8))?;
+    let mut warm_settings = warm_start_settings(1e-8);
+    warm_settings.max_iter = 200;
+    let mut warm = IpmSolver::new(warm_settings)?;
     let (mut warm_ms, mut warm_iters, mut warm_ok) = (Vec::new(), Vec::new(), 0);
     let states = perturbed_states(&name)?;
     for s0 in &states {
