@@ -51,6 +51,9 @@ impl Raw {
     }
 }
 
+/// Largest step of the conveyor model (s): one measurement period at 250 Hz.
+const CONVEYOR_MAX_STEP: f64 = 0.004;
+
 /// A validated body in a validated environment, ready to integrate.
 #[derive(Debug, Clone)]
 pub(crate) struct Dynamics {
@@ -113,6 +116,11 @@ impl Dynamics {
             }
             _ => {}
         }
+        // A flight step must not overshoot far into the belt before contact is seen.
+        let max_step = match environment {
+            Environment::Conveyor(_) => max_step.min(CONVEYOR_MAX_STEP),
+            _ => max_step,
+        };
         Ok(Self {
             body: prepared,
             environment: *environment,

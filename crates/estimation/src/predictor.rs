@@ -13,14 +13,16 @@ use crate::state::RigidBodyState;
 #[non_exhaustive]
 pub struct PredictorSettings {
     /// Largest integration step (s). Each interval between knots is split into equal steps
-    /// no longer than this. Default 0.01 s: RK4's position error is then below 1e-7 m over
-    /// 2 s of free flight or swing (measured against 0.5 ms steps, see the crate README).
+    /// no longer than this. Default 0.03 s (the paper's knot spacing): RK4's position error
+    /// is then below 2e-6 m over 2 s of free flight or swing (measured against 0.5 ms
+    /// steps, see the crate README); smaller steps are more accurate (1e-7 m at 0.01 s). The conveyor caps it at 4 ms so that a landing is
+    /// detected within one measurement period.
     pub max_step: f64,
 }
 
 impl Default for PredictorSettings {
     fn default() -> Self {
-        Self { max_step: 0.01 }
+        Self { max_step: 0.03 }
     }
 }
 

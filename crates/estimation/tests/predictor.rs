@@ -26,7 +26,7 @@ fn with_step(step: f64) -> PredictorSettings {
 
 #[test]
 fn default_step_matches_a_fine_reference() {
-    // Default 10 ms steps against 0.5 ms steps over 2 s: the documented RK4 accuracy.
+    // Default 30 ms steps against 0.5 ms steps over 2 s: the documented RK4 accuracy.
     let (tether, start) = swing(
         Vector3::new(0.08, -0.05, 0.21),
         Vector3::new(0.3, -0.2, 2.8),
@@ -57,7 +57,7 @@ fn default_step_matches_a_fine_reference() {
         let position = worst(&|x, y| (x.position - y.position).norm());
         let state = worst(&|x, y| x.difference(y).norm());
         println!("{env:?}: max position difference {position:.2e} m, error-state norm {state:.2e}");
-        assert!(position < 1e-6 && state < 2e-5, "{position} {state}");
+        assert!(position < 5e-6 && state < 5e-4, "{position} {state}");
     }
 }
 
