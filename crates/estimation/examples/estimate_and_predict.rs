@@ -9,11 +9,13 @@
 //!     --measurements ../shared/data/trajectories/swing_top_20_spin_s01_meas_n1.csv \
 //!     --truth ../shared/data/trajectories/swing_top_20_spin_s01_truth.csv --scenario tether \
 //!     [--drag K] [--tether-anchor X,Y,Z --tether-length L --tether-attach X,Y,Z]
-//!     [--belt-velocity X,Y,Z --belt-height Z] [--noise-pos M --noise-rot-deg D] [--out DIR]
+//!     [--belt-velocity X,Y,Z --belt-height Z] [--noise-pos M --noise-rot-deg D]
+//!     [--batch-window S --accel-noise Q --angular-accel-noise Q] [--out DIR]
 //! ```
 //! Defaults: the paper's box (4.2 kg, 0.55 x 0.40 x 0.42 m), tether anchor (0, 0, 4.2) m,
 //! length 3 m, attachment (0, 0, 0.21) m, belt height 0.8 m, belt velocity fitted to the
-//! record's last 0.5 s (the box then rides on the belt), noise 1 mm / 0.5 deg, out dir
+//! record's last 0.5 s (the box then rides on the belt), noise 1 mm / 0.5 deg, filter
+//! batch window and process noise as `EkfSettings::default()`, out dir
 //! `target/figures/estimate_and_predict`.
 
 use std::path::PathBuf;
@@ -40,6 +42,9 @@ struct Args {
     belt_height: f64,
     noise_pos: f64,
     noise_rot_deg: f64,
+    batch_window: Option<f64>,
+    accel_noise: Option<f64>,
+    angular_accel_noise: Option<f64>,
     out: PathBuf,
 }
 
@@ -67,6 +72,9 @@ fn parse_args() -> Result<Args> {
         belt_height: 0.8,
         noise_pos: 1e-3,
         noise_rot_deg: 0.5,
+        batch_window: None,
+        accel_noise: None,
+        angular_accel_noise: None,
         out: PathBuf::from("target/figures/estimate_and_predict"),
     };
     let mut it = std::env::args().skip(1);
@@ -84,6 +92,9 @@ fn parse_args() -> Result<Args> {
             "--belt-height" => a.belt_height = value()?.parse()?,
             "--noise-pos" => a.noise_pos = value()?.parse()?,
             "--noise-rot-deg" => a.noise_rot_deg = value()?.parse()?,
+            "--batch-window" => a.batch_window = Some(value()?.parse()?),
+            "--accel-noise" => a.accel_noise = Some(value()?.parse()?),
+            "--angular-accel-noise" => a.angular_accel_noise = Some(value()?.parse()?),
             "--out" => a.out = value()?.into(),
             other => bail!("unknown argument {other}"),
         }
@@ -277,7 +288,16 @@ fn main() -> Result<()> {
     };
     let env = environment(&a, &meas)?;
     let body = BodyModel::default();
-    let settings = EkfSettings::default().with_measurement_noise(a.noise_pos, noise_rot);
+    let mut settings = EkfSettings::default().with_measurement_noise(a.noise_pos, noise_rot);
+    if let Some(w) = a.batch_window {
+        settings.batch_window = w;
+    }
+    if let Some(q) = a.accel_noise {
+        settings.linear_acceleration_noise = q;
+    }
+    if let Some(q) = a.angular_accel_noise {
+        settings.angular_acceleration_noise = q;
+    }
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     println!(
         "estimate_and_predict: {label}, {} samples, scenario {}",
