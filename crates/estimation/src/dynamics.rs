@@ -128,6 +128,10 @@ impl Dynamics {
         })
     }
 
+    pub fn max_step(&self) -> f64 {
+        self.max_step
+    }
+
     pub fn environment(&self) -> &Environment {
         &self.environment
     }

@@ -8,6 +8,9 @@ use crate::environment::Environment;
 use crate::error::{EstimationError, Result};
 use crate::state::RigidBodyState;
 
+/// Longest horizon, in integration steps, a prediction may ask for.
+const MAX_STEPS: f64 = 1e7;
+
 /// Settings of the [`Predictor`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[non_exhaustive]
@@ -97,8 +100,9 @@ impl Predictor {
     /// tether constraints.
     ///
     /// # Errors
-    /// [`EstimationError::NonFiniteState`], [`EstimationError::TimeBeforeStart`] or
-    /// [`EstimationError::BadKnot`].
+    /// [`EstimationError::NonFiniteState`], [`EstimationError::TimeBeforeStart`],
+    /// [`EstimationError::BadKnot`], or [`EstimationError::InvalidParameter`] for a horizon
+    /// of more than 1e7 integration steps.
     pub fn predict(
         &self,
         t0: f64,
@@ -134,6 +138,13 @@ impl Predictor {
                 return Err(EstimationError::TimeBeforeStart { t, start: t0 });
             }
             previous = t;
+        }
+        let steps = (previous - t0) / self.dynamics.max_step();
+        if steps > MAX_STEPS {
+            return Err(EstimationError::invalid(
+                "times",
+                format!("the horizon needs {steps:.0} steps, more than {MAX_STEPS:.0}"),
+            ));
         }
         let mut state = self.dynamics.project(initial);
         let mut now = t0;

@@ -120,6 +120,27 @@ fn gaps_are_bridged_by_prediction() {
 }
 
 #[test]
+fn a_long_gap_starts_a_new_track() {
+    let (mut ekf, meas) = running_filter(30);
+    let mut late = meas[31];
+    late.t += 5.0;
+    let outcome = ekf.update(&late).unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        matches!(outcome, UpdateOutcome::Buffered { have: 1, .. }),
+        "{outcome:?}"
+    );
+    assert!(ekf.estimate().is_none());
+    let p = Predictor::new(
+        &BodyModel::default(),
+        &Environment::default(),
+        &PredictorSettings::default(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let far = p.predict(0.0, &RigidBodyState::default(), &[1e12]);
+    assert!(matches!(far, Err(EstimationError::InvalidParameter { .. })));
+}
+
+#[test]
 fn every_large_outlier_is_rejected_and_counted() {
     let (mut ekf, meas) = running_filter(0);
     let mut expected = 0;

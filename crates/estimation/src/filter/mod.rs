@@ -167,7 +167,8 @@ impl Ekf {
     ///
     /// # Errors
     /// [`EstimationError::NotInitialised`] before the initial fit;
-    /// [`EstimationError::TimeBeforeStart`] for `t` before the estimate.
+    /// [`EstimationError::TimeBeforeStart`] for `t` before the estimate;
+    /// [`EstimationError::InvalidParameter`] for `t` more than 1e7 steps ahead.
     pub fn predict_to(&self, t: f64) -> Result<Estimate> {
         let est = self.estimate.ok_or(EstimationError::NotInitialised {
             have: self.buffer.len(),
@@ -175,6 +176,12 @@ impl Ekf {
         })?;
         if !t.is_finite() || t < est.t {
             return Err(EstimationError::TimeBeforeStart { t, start: est.t });
+        }
+        if (t - est.t) / self.settings.max_step > 1e7 {
+            return Err(EstimationError::invalid(
+                "t",
+                "more than 1e7 integration steps ahead",
+            ));
         }
         Ok(self.propagate(&est, t))
     }
@@ -190,6 +197,15 @@ impl Ekf {
         if let Some(last) = self.last_t {
             if pose.t <= last {
                 return Err(EstimationError::NonIncreasingTime { t: pose.t, last });
+            }
+        }
+        if let Some(est) = self.estimate {
+            if pose.t - est.t > self.settings.max_gap {
+                tracing::info!(gap = pose.t - est.t, "long gap: starting a new track");
+                self.estimate = None;
+                self.window.clear();
+                self.window_start = None;
+                self.rejected_run.clear();
             }
         }
         let Some(est) = self.estimate else {

@@ -46,6 +46,10 @@ pub struct EkfSettings {
     pub max_step: f64,
     /// Standard deviation of the tether pseudo-measurements (m and m/s). Default 1e-5.
     pub constraint_noise: f64,
+    /// A gap between measurements longer than this (s) starts a new track: the estimate is
+    /// dropped and the measurement begins a new initial fit (the object was out of view).
+    /// Default 1.0.
+    pub max_gap: f64,
     /// After this many consecutive outliers the filter re-initialises from them (the track
     /// was lost, not the measurements). Default 8.
     pub max_consecutive_outliers: usize,
@@ -65,6 +69,7 @@ impl Default for EkfSettings {
             init_covariance_scale: 1.0,
             max_step: 0.004,
             constraint_noise: 1e-5,
+            max_gap: 1.0,
             max_consecutive_outliers: 8,
         }
     }
@@ -91,6 +96,7 @@ impl EkfSettings {
             ("gate_threshold", self.gate_threshold),
             ("max_step", self.max_step),
             ("constraint_noise", self.constraint_noise),
+            ("max_gap", self.max_gap),
         ];
         for (name, x) in positive {
             if !(x.is_finite() && x > 0.0) {
