@@ -8,19 +8,24 @@ use crate::environment::Environment;
 use crate::error::{EstimationError, Result};
 use crate::state::RigidBodyState;
 
+/// Longest horizon, in integration steps, a prediction may ask for.
+const MAX_STEPS: f64 = 1e7;
+
 /// Settings of the [`Predictor`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[non_exhaustive]
 pub struct PredictorSettings {
     /// Largest integration step (s). Each interval between knots is split into equal steps
-    /// no longer than this. Default 0.01 s: RK4's position error is then below 1e-7 m over
-    /// 2 s of free flight or swing (measured against 0.5 ms steps, see the crate README).
+    /// no longer than this. Default 0.03 s (the paper's knot spacing): RK4's position error
+    /// is then below 2e-6 m over 2 s of free flight or swing (measured against 0.5 ms
+    /// steps, see the crate README); smaller steps are more accurate (1e-7 m at 0.01 s). The conveyor caps it at 4 ms so that a landing is
+    /// detected within one measurement period.
     pub max_step: f64,
 }
 
 impl Default for PredictorSettings {
     fn default() -> Self {
-        Self { max_step: 0.01 }
+        Self { max_step: 0.03 }
     }
 }
 
@@ -95,8 +100,9 @@ impl Predictor {
     /// tether constraints.
     ///
     /// # Errors
-    /// [`EstimationError::NonFiniteState`], [`EstimationError::TimeBeforeStart`] or
-    /// [`EstimationError::BadKnot`].
+    /// [`EstimationError::NonFiniteState`], [`EstimationError::TimeBeforeStart`],
+    /// [`EstimationError::BadKnot`], or [`EstimationError::InvalidParameter`] for a horizon
+    /// of more than 1e7 integration steps.
     pub fn predict(
         &self,
         t0: f64,
@@ -132,6 +138,13 @@ impl Predictor {
                 return Err(EstimationError::TimeBeforeStart { t, start: t0 });
             }
             previous = t;
+        }
+        let steps = (previous - t0) / self.dynamics.max_step();
+        if steps > MAX_STEPS {
+            return Err(EstimationError::invalid(
+                "times",
+                format!("the horizon needs {steps:.0} steps, more than {MAX_STEPS:.0}"),
+            ));
         }
         let mut state = self.dynamics.project(initial);
         let mut now = t0;
