@@ -86,6 +86,20 @@ pub enum ContactError {
     NoContacts,
 }
 
+/// `Ok` when `value` is finite and strictly positive, else an
+/// [`ContactError::InvalidSetting`] naming `name`.
+pub(crate) fn require_positive(name: &'static str, value: f64) -> Result<(), ContactError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ContactError::InvalidSetting {
+            name,
+            value,
+            requirement: "must be finite and > 0",
+        })
+    }
+}
+
 /// Names the query input that failed validation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[non_exhaustive]

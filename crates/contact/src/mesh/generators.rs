@@ -1,6 +1,6 @@
 //! Mesh generators for the paper's test objects, each centred at the origin.
 
-use crate::error::ContactError;
+use crate::error::{require_positive as positive, ContactError};
 use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
@@ -166,18 +166,6 @@ pub(crate) fn build(shape: Shape, resolution: MeshResolution) -> Result<RawMesh,
             resolution.validate()?;
             Ok(torus(major_radius, minor_radius, resolution))
         }
-    }
-}
-
-fn positive(name: &'static str, value: f64) -> Result<(), ContactError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(ContactError::InvalidSetting {
-            name,
-            value,
-            requirement: "must be finite and > 0",
-        })
     }
 }
 

@@ -89,6 +89,8 @@ pub struct TriangleMesh {
     vertices: Vec<Point3<f64>>,
     triangles: Vec<[usize; 3]>,
     face_normals: Vec<Vector3<f64>>,
+    /// Centroid and circumscribing radius of each triangle (smoothing pre-filter).
+    bounding_spheres: Vec<(Point3<f64>, f64)>,
     trimesh: TriMesh,
     diagonal: f64,
     smoothing_radius: f64,
@@ -177,6 +179,18 @@ impl TriangleMesh {
                 (b - a).cross(&(c - a)).normalize()
             })
             .collect();
+        let bounding_spheres = triangles
+            .iter()
+            .map(|tri| {
+                let [a, b, c] = corners(&vertices, tri);
+                let centre = Point3::from((a.coords + b.coords + c.coords) / 3.0);
+                let radius = [a, b, c]
+                    .iter()
+                    .map(|v| (v - centre).norm())
+                    .fold(0.0, f64::max);
+                (centre, radius)
+            })
+            .collect();
         let glam_vertices: Vec<GVector> = vertices.iter().map(to_glam).collect();
         // Indices were checked against the vertex count, which fits in u32.
         let indices: Vec<[u32; 3]> = triangles
@@ -191,6 +205,7 @@ impl TriangleMesh {
             vertices,
             triangles,
             face_normals,
+            bounding_spheres,
             trimesh,
             diagonal,
             smoothing_radius,
@@ -313,18 +328,22 @@ impl TriangleMesh {
         let h = self.smoothing_radius;
         let aabb =
             parry3d_f64::bounding_volume::Aabb::new(p - GVector::splat(h), p + GVector::splat(h));
-        let neighbours = self.trimesh.bvh().intersect_aabb(&aabb).map(|f| {
+        let neighbours = self.trimesh.bvh().intersect_aabb(&aabb).filter_map(|f| {
             let f = f as usize;
-            let normal = self.face_normals.get(f).copied().unwrap_or(*face_normal);
-            let distance = if f == triangle {
-                0.0
-            } else {
-                use parry3d_f64::query::PointQuery;
-                self.trimesh
-                    .triangle(f as u32)
-                    .distance_to_local_point(p, false)
-            };
-            (normal, distance)
+            let normal = *self.face_normals.get(f)?;
+            if f == triangle {
+                return Some((normal, 0.0));
+            }
+            // Cheap rejection by the triangle's bounding sphere before the exact distance.
+            let (centre, radius) = *self.bounding_spheres.get(f)?;
+            if (surface - centre).norm() - radius >= h {
+                return None;
+            }
+            let [a, b, c] = corners(&self.vertices, self.triangles.get(f)?);
+            Some((
+                normal,
+                smoothing::squared_distance_to_triangle(surface, &a, &b, &c).sqrt(),
+            ))
         });
         smoothing::blend(face_normal, h, neighbours)
     }

@@ -17,8 +17,8 @@
 //! thinner than `2h` do not cancel each other. The field can jump only at edges sharper
 //! than that (knife edges with an interior angle below 60°).
 
-use crate::error::ContactError;
-use nalgebra::Vector3;
+use crate::error::{require_positive, ContactError};
+use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// Faces whose normal has a dot product below this with the normal of the face under the
@@ -41,15 +41,7 @@ impl SmoothingRadius {
             SmoothingRadius::Absolute(v) => ("smoothing (absolute)", v),
             SmoothingRadius::RelativeToDiagonal(v) => ("smoothing (relative)", v),
         };
-        if value.is_finite() && value > 0.0 {
-            Ok(())
-        } else {
-            Err(ContactError::InvalidSetting {
-                name,
-                value,
-                requirement: "must be finite and > 0",
-            })
-        }
+        require_positive(name, value)
     }
 
     pub(crate) fn radius(&self, diagonal: f64) -> f64 {
@@ -114,5 +106,71 @@ mod tests {
             .validate()
             .is_err());
         assert!(SmoothingRadius::Absolute(0.01).validate().is_ok());
+    }
+}
+
+/// Squared distance from `p` to the triangle `abc` (closest point by Voronoi regions,
+/// Ericson, *Real-Time Collision Detection*, 5.1.5).
+pub(crate) fn squared_distance_to_triangle(
+    p: &Point3<f64>,
+    a: &Point3<f64>,
+    b: &Point3<f64>,
+    c: &Point3<f64>,
+) -> f64 {
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(&ap), ac.dot(&ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return ap.norm_squared();
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(&bp), ac.dot(&bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return bp.norm_squared();
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        let v = d1 / (d1 - d3);
+        return (ap - ab * v).norm_squared();
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(&cp), ac.dot(&cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return cp.norm_squared();
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        let w = d2 / (d2 - d6);
+        return (ap - ac * w).norm_squared();
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return (bp - (c - b) * w).norm_squared();
+    }
+    let denom = 1.0 / (va + vb + vc);
+    let (v, w) = (vb * denom, vc * denom);
+    (ap - ab * v - ac * w).norm_squared()
+}
+
+#[cfg(test)]
+mod distance_tests {
+    use super::*;
+    use parry3d_f64::math::Vector as GVector;
+    use parry3d_f64::query::PointQuery;
+    use parry3d_f64::shape::Triangle;
+    use proptest::prelude::*;
+
+    fn pt() -> impl Strategy<Value = Point3<f64>> {
+        (-1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64).prop_map(|(x, y, z)| Point3::new(x, y, z))
+    }
+
+    proptest! {
+        #[test]
+        fn matches_parry(a in pt(), b in pt(), c in pt(), p in pt()) {
+            let g = |q: &Point3<f64>| GVector::new(q.x, q.y, q.z);
+            let reference = Triangle::new(g(&a), g(&b), g(&c)).distance_to_local_point(g(&p), false);
+            let ours = squared_distance_to_triangle(&p, &a, &b, &c).sqrt();
+            prop_assert!((ours - reference).abs() < 1e-9, "{} vs {}", ours, reference);
+        }
     }
 }

@@ -1,7 +1,7 @@
 //! Settings of the CD-SQP search.
 
 use crate::cost::CostWeights;
-use crate::error::ContactError;
+use crate::error::{require_positive, ContactError};
 use crate::qp::QpBackend;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
@@ -78,9 +78,7 @@ impl SelectorSettings {
                 requirement,
             })
         };
-        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
-            return bad("tolerance", self.tolerance, "must be finite and > 0");
-        }
+        require_positive("tolerance", self.tolerance)?;
         if self.max_iterations == 0 {
             return bad("max_iterations", 0.0, "must be at least 1");
         }
@@ -95,11 +93,7 @@ impl SelectorSettings {
                 return bad("step_max", self.step_max[i], "must exceed step_min");
             }
         }
-        let delta = self.normal_difference_step;
-        if !(delta.is_finite() && delta > 0.0) {
-            return bad("normal_difference_step", delta, "must be finite and > 0");
-        }
-        Ok(())
+        require_positive("normal_difference_step", self.normal_difference_step)
     }
 }
 
