@@ -24,6 +24,34 @@ fn home() -> JointVector {
     JointVector::from([0.0, 30.0, 0.0, -60.0, 0.0, 90.0, 0.0].map(f64::to_radians))
 }
 
+/// CPU time this thread has run, ns (Linux `/proc/thread-self/schedstat`).
+/// Unlike criterion's wall-clock figures it excludes time spent descheduled,
+/// which matters on a shared, oversubscribed machine.
+fn thread_cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
+}
+
+/// Prints the mean on-CPU time per call of `f` over `n` calls.
+fn report_cpu_time(name: &str, n: u32, mut f: impl FnMut()) {
+    for _ in 0..n / 10 {
+        f();
+    }
+    let (Some(t0), wall) = (thread_cpu_ns(), std::time::Instant::now()) else {
+        return;
+    };
+    for _ in 0..n {
+        f();
+    }
+    if let Some(t1) = thread_cpu_ns() {
+        println!(
+            "cpu-time {name}: {:.3} us/call on CPU ({:.3} us/call wall), {n} calls",
+            (t1 - t0) as f64 / f64::from(n) / 1e3,
+            wall.elapsed().as_secs_f64() / f64::from(n) * 1e6
+        );
+    }
+}
+
 fn bench_codec(c: &mut Criterion) {
     let q = home();
     let frame = MonitoringFrame {
@@ -49,21 +77,23 @@ fn bench_codec(c: &mut Criterion) {
     let mut cenc = CommandEncoder::new();
     let mut cdec = CommandDecoder::new();
     let mut buf = [0u8; MAX_DATAGRAM_LEN];
+    let mut pair = || {
+        let n = menc.encode(black_box(&frame), &mut buf).unwrap_or(0);
+        let snap = mdec.decode(&buf[..n]).ok();
+        let cmd = CommandFrame {
+            sequence_counter: 3,
+            reflected_sequence_counter: snap.map_or(0, |s| s.sequence_counter),
+            joint_position: snap.map(|s| s.measured_position),
+            wrench: None,
+            torque: None,
+        };
+        let n = cenc.encode(&cmd, &mut buf).unwrap_or(0);
+        black_box(cdec.decode(&buf[..n]).ok());
+    };
     c.bench_function("fri/encode+decode monitoring+command pair", |b| {
-        b.iter(|| {
-            let n = menc.encode(black_box(&frame), &mut buf).unwrap_or(0);
-            let snap = mdec.decode(&buf[..n]).ok();
-            let cmd = CommandFrame {
-                sequence_counter: 3,
-                reflected_sequence_counter: snap.map_or(0, |s| s.sequence_counter),
-                joint_position: snap.map(|s| s.measured_position),
-                wrench: None,
-                torque: None,
-            };
-            let n = cenc.encode(&cmd, &mut buf).unwrap_or(0);
-            black_box(cdec.decode(&buf[..n]).ok())
-        })
+        b.iter(&mut pair)
     });
+    report_cpu_time("fri/encode+decode pair", 200_000, &mut pair);
 }
 
 fn bench_kinematics(c: &mut Criterion) {
@@ -71,6 +101,9 @@ fn bench_kinematics(c: &mut Criterion) {
     let q = JointVector::from([10.0, -20.0, 30.0, -40.0, 50.0, 60.0, -70.0].map(f64::to_radians));
     c.bench_function("kinematics/flange pose + 6x7 Jacobian", |b| {
         b.iter(|| black_box(arm.pose_jacobian(black_box(&q), EndFrame::Flange)))
+    });
+    report_cpu_time("kinematics/pose + Jacobian", 1_000_000, || {
+        black_box(arm.pose_jacobian(black_box(&q), EndFrame::Flange));
     });
 }
 
@@ -95,8 +128,17 @@ fn bench_ik(c: &mut Criterion) {
             target: ArmTarget::pose(target),
         }
     });
+    if let Ok((_, report)) = ik.solve_dual(&inputs, 0.001) {
+        println!(
+            "ik/dual-arm QP: {:?}, {} Clarabel iterations",
+            report.status, report.iterations
+        );
+    }
     c.bench_function("ik/dual-arm QP (14 variables, 28 bounds)", |b| {
         b.iter(|| black_box(ik.solve_dual(black_box(&inputs), 0.001).ok()))
+    });
+    report_cpu_time("ik/dual-arm QP", 5_000, || {
+        black_box(ik.solve_dual(black_box(&inputs), 0.001).ok());
     });
 }
 
