@@ -135,7 +135,10 @@ fn session_reaches_commanding_active_and_follows_a_joint_sine() {
     assert_eq!(summary.limit_violations, 0);
     assert_eq!(stats.decode_errors, 0);
     assert!(summary.answers_received > 100);
-    assert_eq!(stats.answered, summary.answers_received);
+    // Every answer the controller counted was sent; the last few may still be
+    // in flight when it stops listening if this thread was descheduled.
+    assert!(summary.answers_received <= stats.answered);
+    assert!(summary.answers_received + 3 >= stats.answered);
     assert!(app
         .transitions
         .contains(&(SessionState::CommandingWait, SessionState::CommandingActive)));
