@@ -57,6 +57,7 @@ impl BoxQp {
         let settings = DefaultSettings {
             verbose: false,
             presolve_enable: false,
+            iterative_refinement_enable: false,
             max_iter,
             ..DefaultSettings::default()
         };
