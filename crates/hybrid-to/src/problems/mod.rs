@@ -1,1 +1,3 @@
 //! Ready-made problems: standard test sets and scalable benchmark problems.
+
+pub mod hock_schittkowski;
