@@ -11,3 +11,9 @@ pub mod plain_math;
 
 pub use error::NlError;
 pub use expr::{BinaryOp, ConstraintExpr, ExprGraph, Node, NodeId, ProblemExpr, Sense, UnaryOp};
+pub mod options;
+pub mod reader;
+pub mod sol;
+mod source;
+
+pub use reader::{read_nl, NlHeader, NlModel};
