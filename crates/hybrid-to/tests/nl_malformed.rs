@@ -4,7 +4,7 @@
 use hybrid_to::nl::{read_nl, NlError};
 use proptest::prelude::*;
 
-const PYOMO_HS71: &str = include_str!("data/pyomo_hs71.nl");
+const PYOMO_HS71: &str = include_str!("peers/data/pyomo_hs71.nl");
 
 /// The Pyomo file's problem in the binary encoding (hand-encoded).
 fn binary_file() -> Vec<u8> {

@@ -2,7 +2,7 @@
 
 use hybrid_to::nl::{read_nl, Sense};
 
-const PYOMO_HS71: &str = include_str!("data/pyomo_hs71.nl");
+const PYOMO_HS71: &str = include_str!("peers/data/pyomo_hs71.nl");
 
 #[test]
 fn pyomo_file_with_common_expression_and_range() {
@@ -25,4 +25,35 @@ fn pyomo_file_with_common_expression_and_range() {
     assert_eq!((c[3].lower, c[3].upper), (f64::NEG_INFINITY, 30.0));
     assert_eq!(p.x_lower, vec![1.0; 4]);
     assert_eq!(p.x_upper, vec![5.0; 4]);
+}
+
+/// Pyomo's hanging chain with 10,000 variables (written by
+/// `tests/peers/hanging_chain_nl.py 5000`): values at the file's x0 agree with
+/// Pyomo's own evaluation (energy 4.742150499910439, length 2.8065079541935263).
+#[test]
+fn pyomo_hanging_chain_values_at_x0() {
+    let data = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/peers/data/hanging_chain_5000.nl"
+    ))
+    .unwrap();
+    let model = read_nl(&data).unwrap();
+    let p = &model.problem;
+    assert_eq!((p.n, p.m()), (10_000, 5001));
+    assert_eq!(model.header.n_common, 5001);
+    let f = p.objective_at(&p.x0);
+    assert!((f - 4.742150499910439).abs() < 1e-12, "{f}");
+    let g = p.constraints_at(&p.x0);
+    let equalities = p.constraints.iter().filter(|c| c.lower == c.upper).count();
+    assert_eq!(equalities, 5001);
+    // The length constraint is the only one far from zero at x0.
+    let length = g
+        .iter()
+        .zip(&p.constraints)
+        .map(|(v, c)| v - c.lower)
+        .fold(0.0f64, |a, v| if v.abs() > a.abs() { v } else { a });
+    assert!(
+        (length - (2.8065079541935263 - 4.0)).abs() < 1e-9,
+        "{length}"
+    );
 }

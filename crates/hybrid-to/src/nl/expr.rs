@@ -410,6 +410,8 @@ pub struct ProblemExpr {
     pub sense: Sense,
     /// The constraints, in order.
     pub constraints: Vec<ConstraintExpr>,
+    /// Names of the constraints for messages (may be empty: then `c0, c1, ...`).
+    pub constraint_names: Vec<String>,
     /// Lower variable bounds (`n`).
     pub x_lower: Vec<f64>,
     /// Upper variable bounds (`n`).

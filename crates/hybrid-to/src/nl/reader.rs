@@ -769,6 +769,7 @@ impl SegmentReader {
                 objective,
                 sense,
                 constraints,
+                constraint_names: Vec::new(),
                 x_lower: self.x_lower,
                 x_upper: self.x_upper,
                 x0: self.x0,

@@ -198,8 +198,8 @@ struct Builder<'a> {
     env: Env,
     graph: ExprGraph,
     objective: Option<(crate::nl::expr::NodeId, Sense)>,
-    equalities: Vec<crate::nl::expr::NodeId>,
-    inequalities: Vec<crate::nl::expr::NodeId>,
+    equalities: Vec<(crate::nl::expr::NodeId, String)>,
+    inequalities: Vec<(crate::nl::expr::NodeId, String)>,
     x_lower: Vec<f64>,
     x_upper: Vec<f64>,
     x0: Option<Vec<f64>>,
@@ -385,19 +385,22 @@ fn finish(
         )));
     }
     let mut constraints = Vec::with_capacity(header.n_eq + header.n_ineq);
-    for &body in &b.equalities {
+    let mut constraint_names = Vec::with_capacity(header.n_eq + header.n_ineq);
+    for (body, name) in &b.equalities {
         constraints.push(ConstraintExpr {
-            body,
+            body: *body,
             lower: 0.0,
             upper: 0.0,
         });
+        constraint_names.push(name.clone());
     }
-    for &body in &b.inequalities {
+    for (body, name) in &b.inequalities {
         constraints.push(ConstraintExpr {
-            body,
+            body: *body,
             lower: 0.0,
             upper: f64::INFINITY,
         });
+        constraint_names.push(name.clone());
     }
     let expr = ProblemExpr {
         graph: b.graph,
@@ -405,6 +408,7 @@ fn finish(
         objective,
         sense,
         constraints,
+        constraint_names,
         x_lower: b.x_lower.clone(),
         x_upper: b.x_upper.clone(),
         x0: x0.clone(),
@@ -631,14 +635,17 @@ fn constraint_statement(b: &mut Builder<'_>, text: &str, equality: bool) -> Resu
             points.len()
         )));
     }
-    for point in points {
+    let prefix: String = first.chars().take_while(|c| !c.is_ascii_digit()).collect();
+    let start = label_number(&first).unwrap_or(1);
+    for (k, point) in points.into_iter().enumerate() {
         let id = with_loops(b, &point, |b| {
             b.env.lower(&mut b.graph, &body).map_err(|m| b.err(m))
         })?;
+        let name = format!("{prefix}{}", start + k as i64);
         if equality {
-            b.equalities.push(id);
+            b.equalities.push((id, name));
         } else {
-            b.inequalities.push(id);
+            b.inequalities.push((id, name));
         }
     }
     Ok(())
