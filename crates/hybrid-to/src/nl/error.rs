@@ -38,6 +38,9 @@ pub enum NlError {
         /// What was expected or found.
         message: String,
     },
+    /// The model rejected the parsed problem (bounds, starting point, sizes).
+    #[error("model: {0}")]
+    Model(#[from] crate::model::ModelError),
     /// The parsed problem is inconsistent (sizes, bounds).
     #[error("invalid problem: {0}")]
     Invalid(String),

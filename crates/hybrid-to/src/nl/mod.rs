@@ -5,10 +5,13 @@
 //! constraint functions with bounds and starting point, evaluable in `f64`
 //! on its own.
 
+pub mod compile;
+pub mod driver;
 pub mod error;
 pub mod expr;
 pub mod plain_math;
 
+pub use compile::{eval_nodes, CompiledNlp};
 pub use error::NlError;
 pub use expr::{BinaryOp, ConstraintExpr, ExprGraph, Node, NodeId, ProblemExpr, Sense, UnaryOp};
 pub mod options;

@@ -16,7 +16,7 @@ use crate::nl::expr::{ConstraintExpr, ExprGraph, ProblemExpr, Sense};
 use crate::nl::plain_math::{
     describe, parse_expr, tokenize, variable_number, Data, Definition, Env, Parser, Token,
 };
-use crate::nl::NlError;
+use crate::nl::{CompiledNlp, NlError};
 use std::collections::HashMap;
 
 /// One parsed test problem.
@@ -42,6 +42,28 @@ pub struct HsProblem {
     pub ipopt_iterations: Option<usize>,
     /// The problem as an expression graph.
     pub expr: ProblemExpr,
+}
+
+impl HsProblem {
+    /// The problem compiled by the model, with exact sparse derivatives.
+    ///
+    /// # Errors
+    /// [`NlError::Model`] when the model rejects the data.
+    pub fn nlp(&self) -> Result<CompiledNlp, NlError> {
+        CompiledNlp::new(&self.expr)
+    }
+}
+
+/// Reads and parses a document in this format from a file.
+///
+/// # Errors
+/// [`NlError::Io`] when the file cannot be read, else as [`parse_document`].
+pub fn read_document(path: &std::path::Path) -> Result<Vec<HsProblem>, NlError> {
+    let text = std::fs::read_to_string(path).map_err(|e| NlError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    parse_document(&text)
 }
 
 /// Parses every `### NAME` problem of a document in this format.
