@@ -28,4 +28,5 @@ pub use nlp::{
     EvalError, EvalOutput, EvalRequest, HessianRequest, Iterate, Nlp, NlpBounds, NlpDims,
     SparsityPattern,
 };
-pub use solution::{KktErrors, SolveStatus, Solution, Timings};
+pub use solution::{KktErrors, Solution, SolveStatus, Timings};
+pub use solvers::sqp::{HessianMode, RtiReport, SqpError, SqpRti, SqpSettings, SqpSolver};

@@ -1,1 +1,68 @@
 //! Line-search sequential quadratic programming with real-time iterations.
+//!
+//! At an iterate `(x, λ, z)` the solver solves the QP sub-problem
+//!
+//! ```text
+//! minimise_d  ½ dᵀ (H + δI) d + ∇f(x)ᵀ d
+//! subject to  g_l ≤ g(x) + J(x) d ≤ g_u,   x_l ≤ x + d ≤ x_u
+//! ```
+//!
+//! with `H` the exact Hessian of `L = σ f + λᵀ g` (shifted by the smallest
+//! `δ` on Ipopt's ladder that makes it positive definite, tested by an
+//! `LDLᵀ` factorisation) or a damped-BFGS approximation
+//! ([`HessianMode`]). The QP goes to Clarabel in cone form (zero cone for
+//! equalities and fixed variables, non-negative cone for each finite side of
+//! each inequality and bound). The matrices are laid out once and updated in
+//! place, so Clarabel's set-up runs once per problem. The QP multipliers are
+//! the new `λ, z`.
+//!
+//! Globalisation: backtracking on the l1 exact-penalty merit
+//! `φ(x) = σ f(x) + ν ‖viol g(x)‖₁` (penalty `ν ≥ 1.1 ‖λ_QP‖∞`, never
+//! decreased), with one second-order correction when the full step is
+//! rejected (the QP re-solved with `g(x + d) − J d` in place of `g(x)`,
+//! which overcomes the Maratos effect).
+//!
+//! Inconsistent linearisations: if the QP is infeasible (or Clarabel fails),
+//! the elastic QP is solved, with slacks `p, q ≥ 0` on every constraint
+//! (`g + J d + p − q`) and penalty `ν_e Σ (p + q)`. When even that step cannot
+//! reduce the linearised l1 infeasibility the point is a stationary point of
+//! the infeasibility and the solve ends `LocallyInfeasible`.
+//!
+//! Termination on Ipopt's scaled KKT error (max of primal infeasibility,
+//! dual infeasibility and complementarity, the latter two divided by a
+//! multiplier-size factor), measured both with the current multipliers and
+//! with the QP's; acceptable-level, iteration and wall-time limits.
+//! The problem is scaled internally by Ipopt's gradient-based rule
+//! (objective and each constraint so that their gradient max-norm at the
+//! start point is ≤ 100); reported values are in user units.
+//!
+//! [`SqpRti`] keeps the primal-dual point between calls and runs a fixed
+//! number of iterations per call (Diehl's real-time iteration) for a
+//! problem whose bounds or parameters changed in between.
+//!
+//! # Limitations
+//! - The Hessian is made positive definite on the whole space, not only on
+//!   the null space of the active constraints: where the reduced Hessian is
+//!   already positive definite this still shifts `H` and slows convergence
+//!   from superlinear towards linear.
+//! - Clarabel is an interior-point QP solver: it cannot warm-start from the
+//!   previous QP's active set, so each QP costs ~10–20 sparse
+//!   factorisations of the QP's KKT matrix.
+//! - Damped BFGS is dense (`O(n²)` memory and work per iteration).
+//! - Bounds are never relaxed: the elastic mode applies to general
+//!   constraints only.
+
+mod core;
+mod error;
+mod hessian;
+mod kkt;
+mod problem;
+mod qp;
+mod rti;
+mod settings;
+mod solver;
+
+pub use error::SqpError;
+pub use rti::{RtiReport, SqpRti};
+pub use settings::{HessianMode, SqpSettings};
+pub use solver::SqpSolver;
