@@ -30,3 +30,4 @@ pub use nlp::{
     SparsityPattern,
 };
 pub use solution::{KktErrors, Solution, SolveStatus, Timings};
+pub use solvers::sqp::{HessianMode, RtiReport, SqpError, SqpRti, SqpSettings, SqpSolver};
