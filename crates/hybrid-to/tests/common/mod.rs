@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod catch1d;
+pub mod ivp;
 
 use hybrid_to::transcription::rigid_body::RigidBodyParams;
 use hybrid_to::{EvalOutput, EvalRequest, Nlp, NlpBounds};
