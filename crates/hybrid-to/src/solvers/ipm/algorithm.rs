@@ -495,10 +495,14 @@ pub(crate) fn run(
     let logging = tracing::enabled!(target: "hybrid_to::ipm", tracing::Level::DEBUG)
         || (loud && tracing::enabled!(target: "hybrid_to::ipm", tracing::Level::INFO));
     let in_resto = cfg.resto.is_some();
+    // Ipopt's floor: the barrier problems need not be solved more
+    // accurately than the termination test asks, on the scaled problem
+    // (complementarity is tested unscaled, hence the objective scale).
     let mu_min = if s.mu_min > 0.0 {
         s.mu_min
     } else {
-        (s.tol / 10.0).clamp(1e-12, 1e-9)
+        let target = s.tol.min(s.compl_inf_tol * ws.objective_scale);
+        (target / (s.barrier_tol_factor + 1.0)).max(1e-11)
     };
     ws.kkt.reset();
     ws.filter.clear();

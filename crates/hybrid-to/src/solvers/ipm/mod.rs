@@ -169,21 +169,11 @@ impl IpmSolver {
             ws.log.reserve(capacity - ws.log.len());
         }
         let mut scaled = ScaledNlp::new(nlp, dims.clone(), bounds.clone());
-        // Scaling from the gradients at the pushed start.
+        // Scaling from the gradients at the start.
         let mut start_scaled = start.clone();
         if let Some(max_gradient) = settings.nlp_scaling_max_gradient {
-            let mut x = start.x.clone();
-            let push = if warm {
-                settings.warm_start_bound_push
-            } else {
-                settings.bound_push
-            };
-            let frac = if warm {
-                settings.warm_start_bound_frac
-            } else {
-                settings.bound_frac
-            };
-            ws.layout.push_inside(&mut x, push, frac);
+            // At the user's start, before the bound push (as Ipopt).
+            let x = start.x.clone();
             let mut out = EvalOutput::new(&dims);
             let t = Instant::now();
             let r = scaled.set_gradient_scaling(&x, max_gradient, &mut out);
@@ -218,6 +208,7 @@ impl IpmSolver {
             iter_offset: 0,
         };
         let out = run(&mut scaled, &mut ws, &cfg, &start_scaled);
+        honor_original_bounds(&mut scaled, &mut ws);
         let solution = build_solution(&ws, &out, t0);
         self.log.clear();
         self.log.extend_from_slice(&ws.log);
@@ -228,6 +219,36 @@ impl IpmSolver {
         }
         self.workspace = Some(ws);
         solution
+    }
+}
+
+/// Ipopt's `honor_original_bounds`: moves `x` from the relaxed into the
+/// original bounds and re-evaluates `f` and `g` there.
+fn honor_original_bounds(problem: &mut ScaledNlp<'_>, ws: &mut Workspace) {
+    let n = ws.layout.n;
+    let mut moved = false;
+    for i in 0..n {
+        let (lo, hi) = (ws.layout.lower_exact[i], ws.layout.upper_exact[i]);
+        let x = ws.w[i];
+        if x < lo || x > hi {
+            ws.w[i] = x.clamp(lo, hi);
+            moved = true;
+        }
+    }
+    if moved {
+        ws.trial.objective = ws.cur.objective;
+        ws.trial.constraints.copy_from_slice(&ws.cur.constraints);
+        if problem
+            .eval(
+                &ws.w[..n],
+                &crate::nlp::EvalRequest::values(),
+                &mut ws.trial,
+            )
+            .is_ok()
+        {
+            ws.cur.objective = ws.trial.objective;
+            ws.cur.constraints.copy_from_slice(&ws.trial.constraints);
+        }
     }
 }
 

@@ -61,7 +61,8 @@ pub struct IpmSettings {
     pub barrier_strategy: BarrierStrategy,
     /// Initial barrier parameter (default 0.1).
     pub mu_init: f64,
-    /// Lower bound on `μ`; 0 means `tol/10` (default 0).
+    /// Lower bound on `μ`; 0 means Ipopt's automatic floor
+    /// `max(1e-11, min(tol, compl_inf_tol·s_f)/(κ_ε + 1))` (default 0).
     pub mu_min: f64,
     /// Barrier-problem tolerance factor `κ_ε` (default 10).
     pub barrier_tol_factor: f64,
