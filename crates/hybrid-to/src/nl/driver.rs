@@ -185,10 +185,10 @@ mod tests {
         assert_eq!(a.sol_path, PathBuf::from("/tmp/m.sol"));
         assert!(a.ampl);
         assert_eq!(a.options.tol, 1e-6);
-        let b = Invocation::parse(&args(&["m"]), Some("algorithm=sqp")).unwrap();
+        let b = Invocation::parse(&args(&["m"]), Some("algorithm=ipm")).unwrap();
         assert_eq!(b.nl_path, PathBuf::from("m.nl"));
         assert!(!b.ampl);
-        assert_eq!(b.options.algorithm, Algorithm::Sqp);
+        assert_eq!(b.options.algorithm, Algorithm::Ipm);
         assert!(Invocation::parse(&args(&["-AMPL"]), None).is_err());
         assert!(Invocation::parse(&args(&["a", "b"]), None).is_err());
     }

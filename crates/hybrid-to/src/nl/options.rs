@@ -11,10 +11,10 @@ pub const OPTIONS_ENV: &str = "HYBRID_TO_NL_OPTIONS";
 /// Which solver runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum Algorithm {
-    /// The interior-point method (default).
-    #[default]
+    /// The interior-point method (not yet available to the executable).
     Ipm,
-    /// The sequential quadratic programming method.
+    /// The sequential quadratic programming method (default).
+    #[default]
     Sqp,
 }
 
@@ -22,7 +22,8 @@ pub enum Algorithm {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[non_exhaustive]
 pub struct NlOptions {
-    /// `algorithm=ipm|sqp`: the solver. Default `ipm`.
+    /// `algorithm=ipm|sqp`: the solver. Default `sqp` (until the
+    /// interior-point solver is merged; then `ipm`).
     pub algorithm: Algorithm,
     /// `tol=`: convergence tolerance on the scaled KKT error (> 0). Default `1e-8`.
     pub tol: f64,
@@ -38,7 +39,7 @@ pub struct NlOptions {
 impl Default for NlOptions {
     fn default() -> Self {
         Self {
-            algorithm: Algorithm::Ipm,
+            algorithm: Algorithm::Sqp,
             tol: 1e-8,
             max_iter: 3000,
             max_wall_time: 1e6,
@@ -131,8 +132,11 @@ mod tests {
 
     #[test]
     fn command_line_overrides_environment() {
-        let o = NlOptions::from_words(Some("tol=1e-6 algorithm=sqp"), ["tol=1e-9", "max_iter=7"])
-            .unwrap();
+        let o = NlOptions::from_words(
+            Some("tol=1e-6 algorithm=ipm"),
+            ["tol=1e-9", "algorithm=sqp", "max_iter=7"],
+        )
+        .unwrap();
         assert_eq!(o.algorithm, Algorithm::Sqp);
         assert_eq!(o.tol, 1e-9);
         assert_eq!(o.max_iter, 7);
