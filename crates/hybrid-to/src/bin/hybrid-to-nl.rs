@@ -1,7 +1,7 @@
 //! `hybrid-to-nl`: the crate's solvers behind the AMPL solver interface.
 //!
 //! `hybrid-to-nl STUB[.nl] -AMPL [key=value ...]` reads `STUB.nl`, solves it
-//! with the SQP method, writes `STUB.sol` (primal values,
+//! with the interior-point method (or SQP), writes `STUB.sol` (primal values,
 //! duals in AMPL's sign convention, solve-result code) and prints a one-line
 //! summary. Options come from `HYBRID_TO_NL_OPTIONS` and then the command
 //! line: `algorithm=ipm|sqp`, `tol`, `max_iter`, `max_wall_time` (seconds),
@@ -11,6 +11,7 @@
 use hybrid_to::nl::driver::{run, Invocation, SOLVER_NAME};
 use hybrid_to::nl::options::{Algorithm, NlOptions};
 use hybrid_to::nl::CompiledNlp;
+use hybrid_to::solvers::ipm::{IpmSettings, IpmSolver};
 use hybrid_to::solvers::sqp::{SqpSettings, SqpSolver};
 use hybrid_to::Solution;
 use std::process::ExitCode;
@@ -18,16 +19,22 @@ use std::time::Duration;
 
 /// The solver chosen by the options, configured.
 enum Chosen {
+    Ipm(IpmSolver),
     Sqp(SqpSolver),
 }
 
 fn configure(o: &NlOptions) -> Result<Chosen, String> {
     let wall = Duration::try_from_secs_f64(o.max_wall_time).ok();
     match o.algorithm {
-        Algorithm::Ipm => Err(
-            "algorithm=ipm: the interior-point solver is not in this build yet; use algorithm=sqp"
-                .into(),
-        ),
+        Algorithm::Ipm => {
+            let mut s = IpmSettings::default();
+            s.tol = o.tol;
+            s.max_iter = o.max_iter;
+            s.max_wall_time = wall;
+            IpmSolver::new(s)
+                .map(Chosen::Ipm)
+                .map_err(|e| e.to_string())
+        }
         Algorithm::Sqp => {
             let mut s = SqpSettings::default();
             s.tol = o.tol;
@@ -57,6 +64,7 @@ fn main() -> ExitCode {
     };
     let mut solve = |nlp: &mut CompiledNlp, _: &NlOptions| -> Solution {
         match &mut chosen {
+            Chosen::Ipm(s) => s.solve(nlp),
             Chosen::Sqp(s) => s.solve(nlp),
         }
     };

@@ -11,10 +11,10 @@ pub const OPTIONS_ENV: &str = "HYBRID_TO_NL_OPTIONS";
 /// Which solver runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum Algorithm {
-    /// The interior-point method (not yet available to the executable).
-    Ipm,
-    /// The sequential quadratic programming method (default).
+    /// The interior-point method (default).
     #[default]
+    Ipm,
+    /// The sequential quadratic programming method.
     Sqp,
 }
 
@@ -22,8 +22,7 @@ pub enum Algorithm {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[non_exhaustive]
 pub struct NlOptions {
-    /// `algorithm=ipm|sqp`: the solver. Default `sqp` (until the
-    /// interior-point solver is merged; then `ipm`).
+    /// `algorithm=ipm|sqp`: the solver. Default `ipm`.
     pub algorithm: Algorithm,
     /// `tol=`: convergence tolerance on the scaled KKT error (> 0). Default `1e-8`.
     pub tol: f64,
@@ -39,7 +38,7 @@ pub struct NlOptions {
 impl Default for NlOptions {
     fn default() -> Self {
         Self {
-            algorithm: Algorithm::Sqp,
+            algorithm: Algorithm::Ipm,
             tol: 1e-8,
             max_iter: 3000,
             max_wall_time: 1e6,
