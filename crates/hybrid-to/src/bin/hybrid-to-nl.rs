@@ -19,7 +19,7 @@ use std::time::Duration;
 
 /// The solver chosen by the options, configured.
 enum Chosen {
-    Ipm(IpmSolver),
+    Ipm(Box<IpmSolver>),
     Sqp(SqpSolver),
 }
 
@@ -32,7 +32,7 @@ fn configure(o: &NlOptions) -> Result<Chosen, String> {
             s.max_iter = o.max_iter;
             s.max_wall_time = wall;
             IpmSolver::new(s)
-                .map(Chosen::Ipm)
+                .map(|s| Chosen::Ipm(Box::new(s)))
                 .map_err(|e| e.to_string())
         }
         Algorithm::Sqp => {
