@@ -131,8 +131,11 @@ mod tests {
 
     #[test]
     fn command_line_overrides_environment() {
-        let o = NlOptions::from_words(Some("tol=1e-6 algorithm=sqp"), ["tol=1e-9", "max_iter=7"])
-            .unwrap();
+        let o = NlOptions::from_words(
+            Some("tol=1e-6 algorithm=ipm"),
+            ["tol=1e-9", "algorithm=sqp", "max_iter=7"],
+        )
+        .unwrap();
         assert_eq!(o.algorithm, Algorithm::Sqp);
         assert_eq!(o.tol, 1e-9);
         assert_eq!(o.max_iter, 7);
