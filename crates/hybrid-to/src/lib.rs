@@ -15,6 +15,7 @@
 //!
 //! Sizes: `n` variables, `m` constraints throughout.
 
+pub mod derivative_check;
 pub mod linalg;
 pub mod model;
 pub mod nl;
