@@ -161,3 +161,17 @@ fn limits_give_their_statuses() {
         .solve(&mut DiskRosenbrock);
     assert_eq!(s.status, SolveStatus::TimeLimit);
 }
+
+#[test]
+fn model_built_hanging_chain_is_solved() {
+    let mut chain = hybrid_to::problems::hanging_chain(100).expect("chain");
+    let s = solver(HessianMode::Exact).solve(&mut chain);
+    assert_eq!(s.status, SolveStatus::Solved);
+    assert!(s.kkt.primal_infeasibility <= 1e-8);
+    // COPS: about 5.0685 for large N.
+    assert!((s.objective - 5.0685).abs() < 2e-3, "f = {}", s.objective);
+    println!(
+        "model chain N=100: {} iterations, f = {}",
+        s.iterations, s.objective
+    );
+}

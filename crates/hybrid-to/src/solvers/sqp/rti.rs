@@ -32,6 +32,14 @@ pub struct RtiReport {
     pub qp_iterations: u64,
     /// Wall time of the call.
     pub elapsed: Duration,
+    /// Part of it spent in problem evaluations.
+    pub evaluation: Duration,
+    /// Part of it spent convexifying the Hessian and solving QPs.
+    pub qp_solve: Duration,
+    /// Diagonal shift `δ` of the last QP Hessian (0 if none).
+    pub regularization: f64,
+    /// Active-set convexification weight `ρ` of the last QP Hessian (0 if none).
+    pub active_set_weight: f64,
 }
 
 /// A persistent SQP solver for real-time iterations.
@@ -93,6 +101,8 @@ impl<N: Nlp> SqpRti<N> {
     pub fn step(&mut self) -> RtiReport {
         let clock = Instant::now();
         let qp_before = self.core.stats.qp_iterations;
+        let eval_before = self.core.stats.evaluation;
+        let linear_before = self.core.stats.linear_solve;
         let mut report = RtiReport {
             status: SolveStatus::MaxIterations,
             iterations: 0,
@@ -101,6 +111,10 @@ impl<N: Nlp> SqpRti<N> {
             step_norm: 0.0,
             qp_iterations: 0,
             elapsed: Duration::ZERO,
+            evaluation: Duration::ZERO,
+            qp_solve: Duration::ZERO,
+            regularization: 0.0,
+            active_set_weight: 0.0,
         };
         if let Err(message) = self.core.refresh_bounds(&self.nlp) {
             self.core.last_error = Some(EvalError::User {
@@ -148,6 +162,10 @@ impl<N: Nlp> SqpRti<N> {
         }
         report.qp_iterations = self.core.stats.qp_iterations - qp_before;
         report.elapsed = clock.elapsed();
+        report.evaluation = self.core.stats.evaluation - eval_before;
+        report.qp_solve = self.core.stats.linear_solve - linear_before;
+        report.regularization = self.core.last_delta;
+        report.active_set_weight = self.core.rho;
         report
     }
 
