@@ -3,13 +3,20 @@
 //! At an iterate `(x, λ, z)` the solver solves the QP sub-problem
 //!
 //! ```text
-//! minimise_d  ½ dᵀ (H + δI) d + ∇f(x)ᵀ d
+//! minimise_d  ½ dᵀ H̃ d + ∇f(x)ᵀ d      (H̃: convexified Hessian)
 //! subject to  g_l ≤ g(x) + J(x) d ≤ g_u,   x_l ≤ x + d ≤ x_u
 //! ```
 //!
-//! with `H` the exact Hessian of `L = σ f + λᵀ g` (shifted by the smallest
-//! `δ` on Ipopt's ladder that makes it positive definite, tested by an
-//! `LDLᵀ` factorisation) or a damped-BFGS approximation
+//! with `H` the exact Hessian of `L = σ f + λᵀ g` made positive definite
+//! (each candidate tested by an `LDLᵀ` factorisation): `H` itself if it is;
+//! else `H + ρ (J_Aᵀ J_A + I_A)` on the predicted active set `A` (equalities,
+//! fixed variables, inequalities and bounds with non-negligible multipliers),
+//! with the matching linear term so that the added `½ ρ ‖J_A d − r_A‖²`
+//! vanishes with its gradient where the predicted constraints hold — the QP's
+//! solution is unchanged when the prediction is right, so a Hessian positive
+//! definite only on the constraints' null space keeps its Newton step; else
+//! `H + δ I` with `δ` on Ipopt's ladder. The alternative is a damped-BFGS
+//! approximation
 //! ([`HessianMode`]). The QP goes to Clarabel in cone form (zero cone for
 //! equalities and fixed variables, non-negative cone for each finite side of
 //! each inequality and bound). The matrices are laid out once and updated in
@@ -17,12 +24,14 @@
 //! the new `λ, z`.
 //!
 //! Globalisation: backtracking on the l1 exact-penalty merit
-//! `φ(x) = σ f(x) + ν ‖viol g(x)‖₁` (penalty `ν ≥ 1.1 ‖λ_QP‖∞`, never
-//! decreased), with one second-order correction when the full step is
+//! `φ(x) = σ f(x) + ν ‖viol g(x)‖₁` (penalty `ν ≥ 1.1 ‖λ_QP‖∞`, raised by
+//! Nocedal & Wright's model rule (18.36) when the step would not descend,
+//! never decreased), with one second-order correction when the full step is
 //! rejected (the QP re-solved with `g(x + d) − J d` in place of `g(x)`,
 //! which overcomes the Maratos effect).
 //!
-//! Inconsistent linearisations: if the QP is infeasible (or Clarabel fails),
+//! Inconsistent linearisations: if the QP is infeasible (or Clarabel fails,
+//! or its multipliers exceed the elastic penalty),
 //! the elastic QP is solved, with slacks `p, q ≥ 0` on every constraint
 //! (`g + J d + p − q`) and penalty `ν_e Σ (p + q)`. When even that step cannot
 //! reduce the linearised l1 infeasibility the point is a stationary point of
@@ -41,10 +50,9 @@
 //! problem whose bounds or parameters changed in between.
 //!
 //! # Limitations
-//! - The Hessian is made positive definite on the whole space, not only on
-//!   the null space of the active constraints: where the reduced Hessian is
-//!   already positive definite this still shifts `H` and slows convergence
-//!   from superlinear towards linear.
+//! - Clarabel needs a convex QP, so the Hessian is made positive definite on
+//!   the whole space; where the active set is mispredicted the `δ I` shift
+//!   is used and convergence slows from superlinear towards linear.
 //! - Clarabel is an interior-point QP solver: it cannot warm-start from the
 //!   previous QP's active set, so each QP costs ~10–20 sparse
 //!   factorisations of the QP's KKT matrix.

@@ -340,7 +340,13 @@ impl QpInstance {
     /// Fills the data and sets up Clarabel's solver now, without solving.
     pub(crate) fn prepare(&mut self, data: &QpData<'_>) -> Result<(), String> {
         self.fill(data);
-        let solver = DefaultSolver::new(
+        self.solver = Some(self.new_solver()?);
+        Ok(())
+    }
+
+    /// Clarabel's set-up on the current data.
+    fn new_solver(&self) -> Result<DefaultSolver<f64>, String> {
+        DefaultSolver::new(
             &self.p,
             &self.q,
             &self.a,
@@ -348,9 +354,7 @@ impl QpInstance {
             &self.cones,
             self.settings.clone(),
         )
-        .map_err(|e| e.to_string())?;
-        self.solver = Some(solver);
-        Ok(())
+        .map_err(|e| e.to_string())
     }
 
     /// Writes all data of the QP (matrices, vectors).
@@ -412,15 +416,7 @@ impl QpInstance {
                 solver
             }
             _ => {
-                let solver = DefaultSolver::new(
-                    &self.p,
-                    &self.q,
-                    &self.a,
-                    &self.b,
-                    &self.cones,
-                    self.settings.clone(),
-                )
-                .map_err(|e| e.to_string())?;
+                let solver = self.new_solver()?;
                 self.solver.insert(solver)
             }
         };
