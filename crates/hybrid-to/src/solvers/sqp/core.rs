@@ -20,6 +20,10 @@ const INFEASIBILITY_STALL: f64 = 1e-6;
 /// Name used in errors about the problem as a whole.
 const PROBLEM_TERM: &str = "<nlp>";
 
+/// Fraction `σ` of the predicted infeasibility decrease the penalty must
+/// leave for the merit's decrease (Nocedal & Wright's `ρ` in 18.36).
+const PENALTY_MODEL_FRACTION: f64 = 0.1;
+
 /// Smallest and largest weight of the active-set convexification.
 const RHO_MIN: f64 = 1e-2;
 const RHO_MAX: f64 = 1e6;
@@ -113,6 +117,11 @@ pub(crate) struct Core {
     pub(crate) rho: f64,
     bfgs: Option<DampedBfgs>,
     bfgs_pending: bool,
+    /// The active-set prediction holds inequalities or non-fixed bounds
+    /// (whose term can change the QP's solution).
+    inequalities_predicted: bool,
+    /// The last normal QP was infeasible (or failed).
+    normal_qp_infeasible: bool,
     bfgs_s: Vec<f64>,
     bfgs_lag_old: Vec<f64>,
     pub(crate) penalty: f64,
@@ -268,6 +277,8 @@ impl Core {
             convexifier,
             bfgs,
             bfgs_pending: false,
+            normal_qp_infeasible: false,
+            inequalities_predicted: false,
             bfgs_s: vec![0.0; n],
             bfgs_lag_old: vec![0.0; n],
             penalty: 0.0,
@@ -564,6 +575,8 @@ impl Core {
                 f64::NAN
             };
         }
+        self.inequalities_predicted = (0..self.m)
+            .any(|i| self.g_lower_s[i] != self.g_upper_s[i] && !self.active_rows[i].is_nan());
         for j in 0..self.n {
             let (l, u, x) = (self.bounds.x_lower[j], self.bounds.x_upper[j], self.x[j]);
             self.active_bounds[j] = if l == u {
@@ -575,6 +588,9 @@ impl Core {
             } else {
                 f64::NAN
             };
+            if l != u && !self.active_bounds[j].is_nan() {
+                self.inequalities_predicted = true;
+            }
         }
     }
 
@@ -625,7 +641,7 @@ impl Core {
     /// prediction, so that a Hessian positive definite only on the active
     /// constraints' null space keeps its Newton step); and last `H + δ I`
     /// on Ipopt's ladder.
-    fn build_hessian(&mut self) -> bool {
+    fn build_hessian(&mut self, shift_only: bool) -> bool {
         if let Some(bfgs) = self.bfgs.as_ref() {
             bfgs.write_upper(&mut self.p_values);
             self.last_delta = 0.0;
@@ -642,13 +658,13 @@ impl Core {
             self.q_values.copy_from_slice(&self.grad_s);
             return true;
         };
-        let ok = self.convexify_with(&mut convexifier);
+        let ok = self.convexify_with(&mut convexifier, shift_only);
         self.convexifier = Some(convexifier);
         self.build_linear_term();
         ok
     }
 
-    fn convexify_with(&mut self, convexifier: &mut Convexifier) -> bool {
+    fn convexify_with(&mut self, convexifier: &mut Convexifier, shift_only: bool) -> bool {
         self.last_delta = 0.0;
         self.p_values.copy_from_slice(&self.base_values);
         if convexifier.is_positive_definite(&self.p_values) {
@@ -661,7 +677,7 @@ impl Core {
             .iter()
             .chain(&self.active_bounds)
             .any(|t| !t.is_nan());
-        if any_active {
+        if any_active && !shift_only {
             let mut rho = if self.rho > 0.0 {
                 (0.1 * self.rho).max(RHO_MIN)
             } else {
@@ -716,6 +732,7 @@ impl Core {
             .lambda
             .iter()
             .fold(0.0_f64, |a, v| a.max(v.abs()));
+        self.normal_qp_infeasible = !matches!(normal, Ok(QpStatus::Solved));
         let result = match normal {
             // Multipliers beyond the elastic penalty mean the linearisation is
             // nearly inconsistent: the elastic QP caps them (as SNOPT does).
@@ -754,16 +771,27 @@ impl Core {
         nlp: &mut N,
         line_search: bool,
     ) -> StepOutcome {
-        let t = Instant::now();
-        let regularised = self.build_hessian();
-        self.stats.linear_solve += t.elapsed();
-        if !regularised {
-            tracing::debug!("SQP: Hessian regularisation failed");
-            return StepOutcome::NumericalFailure;
-        }
-        let Some(elastic) = self.solve_step_qp() else {
+        let Some(mut elastic) = self.compute_step(false) else {
             return StepOutcome::NumericalFailure;
         };
+        if self.rho > 0.0 && self.inequalities_predicted && !elastic {
+            // The active-set term changes the QP when its prediction is wrong;
+            // if the step then does not descend on the objective inside the
+            // linearised feasible set, fall back to the δI shift.
+            let theta = l1_violation(&self.g_s, &self.g_lower_s, &self.g_upper_s);
+            let gd: f64 = self
+                .grad_s
+                .iter()
+                .zip(&self.step.step)
+                .map(|(g, d)| g * d)
+                .sum();
+            if theta <= self.settings.tol && gd >= 0.0 {
+                let Some(e) = self.compute_step(true) else {
+                    return StepOutcome::NumericalFailure;
+                };
+                elastic = e;
+            }
+        }
         let kkt_qp = self.kkt_with(true);
         if kkt_qp.overall <= self.settings.tol {
             self.adopt_multipliers(1.0);
@@ -777,8 +805,13 @@ impl Core {
         let theta_lin = l1_violation(&self.work_m, &self.g_lower_s, &self.g_upper_s);
         if elastic {
             self.stats.elastic_steps += 1;
-            let stalled = theta - theta_lin <= INFEASIBILITY_STALL * theta.max(1.0);
-            if stalled && self.kkt.primal_infeasibility > self.settings.tol {
+            let stalled = theta - theta_lin <= INFEASIBILITY_STALL * theta;
+            // Only an inconsistent linearisation (not merely large
+            // multipliers) can prove local infeasibility.
+            if stalled
+                && self.normal_qp_infeasible
+                && self.kkt.primal_infeasibility > self.settings.tol
+            {
                 return StepOutcome::LocallyInfeasible;
             }
             self.penalty = self.penalty.max(self.settings.elastic_penalty);
@@ -787,6 +820,23 @@ impl Core {
         self.penalty = self
             .penalty
             .max(self.settings.penalty_margin * lambda_max + 1e-6);
+        // When that does not make the step a descent direction of the merit
+        // (possible where the QP Hessian was convexified), the penalty also
+        // covers the quadratic model (Nocedal & Wright 18.36).
+        let predicted = theta - theta_lin;
+        let gd: f64 = self
+            .grad_s
+            .iter()
+            .zip(&self.step.step)
+            .map(|(g, d)| g * d)
+            .sum();
+        if predicted > 0.0 && gd - self.penalty * predicted >= 0.0 {
+            let dhd = self.quadratic_form(&self.step.step).max(0.0);
+            let needed = (gd + 0.5 * dhd) / ((1.0 - PENALTY_MODEL_FRACTION) * predicted);
+            if needed.is_finite() {
+                self.penalty = self.penalty.max(needed);
+            }
+        }
         let outcome = if line_search {
             self.line_search(nlp, theta, theta_lin, elastic)
         } else {
@@ -800,6 +850,32 @@ impl Core {
             self.stats.iterations += 1;
         }
         outcome
+    }
+
+    /// Convexifies the Hessian (only by `δ I` if `shift_only`) and solves
+    /// the step QP; `Some(elastic used)` or `None` on failure.
+    fn compute_step(&mut self, shift_only: bool) -> Option<bool> {
+        let t = Instant::now();
+        let regularised = self.build_hessian(shift_only);
+        self.stats.linear_solve += t.elapsed();
+        if !regularised {
+            tracing::debug!("SQP: Hessian regularisation failed");
+            return None;
+        }
+        self.solve_step_qp()
+    }
+
+    /// `dᵀ P d` for the QP Hessian `P` (stored as its upper triangle).
+    fn quadratic_form(&self, d: &[f64]) -> f64 {
+        let mut sum = 0.0;
+        for c in 0..self.n {
+            for p in self.pattern.colptr[c]..self.pattern.colptr[c + 1] {
+                let r = self.pattern.rowval[p];
+                let v = self.p_values[p] * d[r] * d[c];
+                sum += if r == c { v } else { 2.0 * v };
+            }
+        }
+        sum
     }
 
     /// `λ ← λ + α (λ_QP − λ)`, bound multipliers alike.
@@ -981,7 +1057,7 @@ impl Core {
     /// Sets up both Clarabel solvers now (so that later QPs do not allocate),
     /// from the current evaluation.
     pub(crate) fn warm_up_qps(&mut self) -> Result<(), SqpError> {
-        if !self.build_hessian() {
+        if !self.build_hessian(false) {
             return Err(SqpError::QpSetup(
                 "Hessian regularisation failed at the start point".into(),
             ));
