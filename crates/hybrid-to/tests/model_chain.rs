@@ -58,5 +58,8 @@ fn chain_optimum_matches_cops() {
     let mut chain = hanging_chain(100).expect("chain");
     let result = model_support::kkt_newton(&mut chain, 100, 1e-10).expect("newton");
     assert!((result.objective - 5.0698).abs() < 1e-3, "{result:?}");
-    assert!(result.residual <= 1e-10 && result.iterations < 100, "{result:?}");
+    assert!(
+        result.residual <= 1e-10 && result.iterations < 100,
+        "{result:?}"
+    );
 }

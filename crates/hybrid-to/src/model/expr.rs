@@ -12,6 +12,7 @@ use super::scalar::Scalar;
 use std::cell::RefCell;
 use std::collections::HashMap;
 use std::fmt;
+use std::hash::{BuildHasherDefault, Hasher};
 use std::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};
 
 /// Elementary functions of one argument.
@@ -110,6 +111,40 @@ pub(crate) enum Node {
     Binary(BinaryOp, u32, u32),
 }
 
+/// A fast non-cryptographic hasher for node keys (multiply-rotate, as in
+/// rustc's Fx hash): hash-consing is the hot path of recording and
+/// differentiation, and the keys are not attacker-controlled.
+#[derive(Debug, Default, Clone, Copy)]
+pub(crate) struct NodeHasher(u64);
+
+impl Hasher for NodeHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for chunk in bytes.chunks(8) {
+            let mut word = [0u8; 8];
+            word[..chunk.len()].copy_from_slice(chunk);
+            self.write_u64(u64::from_le_bytes(word));
+        }
+    }
+    fn write_u8(&mut self, i: u8) {
+        self.write_u64(u64::from(i));
+    }
+    fn write_u32(&mut self, i: u32) {
+        self.write_u64(u64::from(i));
+    }
+    fn write_i32(&mut self, i: i32) {
+        self.write_u64(i as u64);
+    }
+    fn write_u64(&mut self, i: u64) {
+        self.0 = (self.0.rotate_left(5) ^ i).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    fn write_usize(&mut self, i: usize) {
+        self.write_u64(i as u64);
+    }
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
 /// The graph's storage, used directly (without `RefCell`) by the
 /// differentiation and compilation passes.
 #[derive(Debug, Default)]
@@ -117,7 +152,7 @@ pub(crate) struct GraphData {
     pub(crate) nodes: Vec<Node>,
     /// Whether a node depends on a decision variable (else its derivative is 0).
     pub(crate) depends: Vec<bool>,
-    index: HashMap<Node, u32>,
+    index: HashMap<Node, u32, BuildHasherDefault<NodeHasher>>,
     /// Set when expressions of two graphs were mixed or the graph overflowed.
     pub(crate) poisoned: bool,
 }
