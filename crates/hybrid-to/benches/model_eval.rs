@@ -18,7 +18,7 @@ fn report_optima() {
             continue;
         };
         let stats = chain.stats();
-        match model_support::kkt_newton(&mut chain, 50, 1e-9) {
+        match model_support::kkt_newton(&mut chain, 300, 1e-9) {
             Ok(r) => println!(
                 "hanging chain N = {n}: f* = {:.8} ({} Newton iterations, KKT residual {:.1e}); {stats:?}",
                 r.objective, r.iterations, r.residual

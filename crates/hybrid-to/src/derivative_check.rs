@@ -231,8 +231,9 @@ fn columns(ncols: usize, rows: &[usize], cols: &[usize], values: &[f64]) -> Vec<
     out
 }
 
-/// Gradient of the Lagrangian `σ ∇f + Jᵀ λ` from a first-order output.
-fn lagrangian_gradient(
+/// Gradient of the Lagrangian `σ ∇f + Jᵀ λ` from a first-order output
+/// (`grad` has length `n`; out-of-range triplets are ignored).
+pub fn lagrangian_gradient(
     dims: &NlpDims,
     out: &EvalOutput,
     sigma: f64,

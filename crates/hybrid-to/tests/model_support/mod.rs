@@ -5,6 +5,7 @@
 use faer::linalg::solvers::Solve;
 use faer::sparse::{SparseColMat, Triplet};
 use faer::Mat;
+use hybrid_to::derivative_check::lagrangian_gradient;
 use hybrid_to::{EvalOutput, EvalRequest, HessianRequest, Iterate, Nlp, NlpBounds};
 
 /// Result of [`kkt_newton`].
@@ -42,16 +43,8 @@ pub fn kkt_newton<P: Nlp>(nlp: &mut P, max_iter: usize, tol: f64) -> Result<Newt
         };
         nlp.eval(&x, &req, &mut out).map_err(|e| e.to_string())?;
         let mut rhs = Mat::<f64>::zeros(n + m, 1);
-        let mut grad_l = out.gradient.clone();
-        for ((&r, &c), &v) in dims
-            .jacobian
-            .rows
-            .iter()
-            .zip(&dims.jacobian.cols)
-            .zip(&out.jacobian)
-        {
-            grad_l[c] += lambda[r] * v;
-        }
+        let mut grad_l = vec![0.0; n];
+        lagrangian_gradient(&dims, &out, 1.0, &lambda, &mut grad_l);
         let mut residual: f64 = 0.0;
         for j in 0..n {
             rhs[(j, 0)] = -out.gradient[j];
