@@ -20,16 +20,24 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// Least-squares slope of log(t) against log(N).
 fn exponent(points: &[(f64, f64)]) -> f64 {
     let k = points.len() as f64;
-    let (sx, sy) = points.iter().fold((0.0, 0.0), |(a, b), (x, y)| (a + x.ln(), b + y.ln()));
+    let (sx, sy) = points
+        .iter()
+        .fold((0.0, 0.0), |(a, b), (x, y)| (a + x.ln(), b + y.ln()));
     let (mx, my) = (sx / k, sy / k);
-    let num: f64 = points.iter().map(|(x, y)| (x.ln() - mx) * (y.ln() - my)).sum();
+    let num: f64 = points
+        .iter()
+        .map(|(x, y)| (x.ln() - mx) * (y.ln() - my))
+        .sum();
     let den: f64 = points.iter().map(|(x, _)| (x.ln() - mx).powi(2)).sum();
     num / den
 }
 
 fn table() {
     println!("hanging chain, IPM, tol 1e-8 (median of 11 solves)");
-    println!("{:>6} {:>10} {:>12} {:>6} {:>14} {:>8}", "N", "solve ms", "ms/iter", "iters", "objective", "status");
+    println!(
+        "{:>6} {:>10} {:>12} {:>6} {:>14} {:>8}",
+        "N", "solve ms", "ms/iter", "iters", "objective", "status"
+    );
     let mut per_solve = Vec::new();
     let mut per_iter = Vec::new();
     for &n in &SIZES {
@@ -51,7 +59,11 @@ fn table() {
             t / it,
             sol.iterations,
             sol.objective,
-            if sol.status == SolveStatus::Solved { "Solved" } else { "FAILED" }
+            if sol.status == SolveStatus::Solved {
+                "Solved"
+            } else {
+                "FAILED"
+            }
         );
         per_solve.push((n as f64, t));
         per_iter.push((n as f64, t / it));

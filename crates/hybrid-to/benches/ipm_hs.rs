@@ -16,7 +16,10 @@ fn bench(c: &mut Criterion) {
         return;
     };
     let problems = parse_document(&text).expect("reference parses");
-    let mut nlps: Vec<_> = problems.iter().map(|p| p.nlp().expect("compiles")).collect();
+    let mut nlps: Vec<_> = problems
+        .iter()
+        .map(|p| p.nlp().expect("compiles"))
+        .collect();
     let mut solver = IpmSolver::new(IpmSettings::default()).expect("settings");
     let (mut iters, mut solved) = (0, 0);
     for nlp in nlps.iter_mut() {
@@ -24,7 +27,10 @@ fn bench(c: &mut Criterion) {
         iters += s.iterations;
         solved += usize::from(s.status.is_solved());
     }
-    println!("HS set: {} problems, {solved} solved, {iters} iterations in total", nlps.len());
+    println!(
+        "HS set: {} problems, {solved} solved, {iters} iterations in total",
+        nlps.len()
+    );
     let mut group = c.benchmark_group("ipm_hs");
     group.warm_up_time(Duration::from_secs(1));
     group.measurement_time(Duration::from_secs(3));
