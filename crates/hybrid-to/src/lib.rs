@@ -38,3 +38,4 @@ pub use nlp::{
 };
 pub use solution::{KktErrors, Solution, SolveStatus, Timings};
 pub use solvers::ipm::{BarrierStrategy, IpmSettings, IpmSolver};
+pub use solvers::sqp::{HessianMode, RtiReport, SqpError, SqpRti, SqpSettings, SqpSolver};
