@@ -2,7 +2,7 @@
 
 use super::layout::{KnotId, KnotVars, Layout};
 use super::mode::{check_bounds, check_len, Mode, Schedule, Transition};
-use super::problem::TrajectoryProblem;
+use super::problem::{TrajectoryProblem, TranscribedParts, VarMap};
 use super::scheme::{Collocation, IntervalArgs};
 use super::TranscriptionError;
 use crate::model::{Bounds, ExprGraph, ProblemBuilder, Sx, VarBlock, VarId};
@@ -591,31 +591,24 @@ impl<'g, M: Mode> TranscriptionBuilder<'g, M> {
     /// [`TranscriptionError::Model`] when the model cannot be compiled.
     pub fn build(self) -> Result<TrajectoryProblem<M>, TranscriptionError> {
         let problem = self.model.build()?;
-        Ok(TrajectoryProblem::new(
+        let index = |vars: &[VarId]| -> Vec<usize> { vars.iter().map(|v| v.index()).collect() };
+        let map = VarMap {
+            knots: self
+                .knots
+                .iter()
+                .map(|k| (index(&k.x), index(&k.u)))
+                .collect(),
+            attributes: self.attributes.iter().map(|a| index(a)).collect(),
+            dts: index(&self.dts),
+        };
+        Ok(TrajectoryProblem::new(TranscribedParts {
             problem,
-            self.schedule,
-            self.scheme,
-            self.layout,
-            super::problem::VarMap {
-                knots: self
-                    .knots
-                    .iter()
-                    .map(|k| {
-                        (
-                            k.x.iter().map(|v| v.index()).collect(),
-                            k.u.iter().map(|v| v.index()).collect(),
-                        )
-                    })
-                    .collect(),
-                attributes: self
-                    .attributes
-                    .iter()
-                    .map(|a| a.iter().map(|v| v.index()).collect())
-                    .collect(),
-                dts: self.dts.iter().map(|v| v.index()).collect(),
-            },
-            self.lower,
-            self.upper,
-        ))
+            schedule: self.schedule,
+            scheme: self.scheme,
+            layout: self.layout,
+            map,
+            x_lower: self.lower,
+            x_upper: self.upper,
+        }))
     }
 }

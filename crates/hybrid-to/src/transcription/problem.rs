@@ -38,26 +38,28 @@ pub struct TrajectoryProblem<M> {
     start: Iterate,
 }
 
+/// What the builder hands over to a [`TrajectoryProblem`].
+pub(crate) struct TranscribedParts<M> {
+    pub problem: Problem,
+    pub schedule: Schedule<M>,
+    pub scheme: Collocation,
+    pub layout: Layout,
+    pub map: VarMap,
+    pub x_lower: Vec<f64>,
+    pub x_upper: Vec<f64>,
+}
+
 impl<M: Mode> TrajectoryProblem<M> {
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn new(
-        problem: Problem,
-        schedule: Schedule<M>,
-        scheme: Collocation,
-        layout: Layout,
-        map: VarMap,
-        x_lower: Vec<f64>,
-        x_upper: Vec<f64>,
-    ) -> Self {
-        let n = problem.n();
+    pub(crate) fn new(parts: TranscribedParts<M>) -> Self {
+        let n = parts.problem.n();
         let mut this = Self {
-            problem,
-            schedule,
-            scheme,
-            layout,
-            map,
-            x_lower,
-            x_upper,
+            problem: parts.problem,
+            schedule: parts.schedule,
+            scheme: parts.scheme,
+            layout: parts.layout,
+            map: parts.map,
+            x_lower: parts.x_lower,
+            x_upper: parts.x_upper,
             start: Iterate::primal(vec![0.0; n]),
         };
         this.reset_timing_guess();
