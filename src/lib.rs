@@ -13,3 +13,4 @@ pub use iiwa_driver;
 pub use impact;
 
 pub mod mmto_reference;
+pub mod plan;

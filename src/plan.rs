@@ -1,0 +1,217 @@
+//! The plan: what the catching planner hands to the controller.
+//!
+//! A [`Plan`] is, per arm, a time-stamped sequence of end-effector (pad)
+//! samples — position, velocity, acceleration, the force the pad exerts on
+//! the object, the Cartesian stiffness and the contact mode — plus the
+//! object's planned motion. The planner produces it, the force controller
+//! and the IK consume it, and `commands.json` is written from it. Times are
+//! absolute (the same clock as the measurements), in seconds.
+
+use estimation::{BodyModel, Environment, RigidBodyState};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+/// The contact mode of an arm at a sample (paper Sec. V-E).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ContactMode {
+    /// Approach, no contact.
+    #[default]
+    Free,
+    /// Soft contact: compression, low stiffness to absorb the impact.
+    Soft,
+    /// Stiff contact: restitution, hold and stop the object.
+    Stiff,
+}
+
+/// One sample of an arm's plan.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PlanSample {
+    /// Time (s).
+    pub t: f64,
+    /// Contact mode at this sample.
+    pub mode: ContactMode,
+    /// Pad-centre position, world frame (m).
+    pub position: Vector3<f64>,
+    /// Pad velocity, world frame (m/s).
+    pub velocity: Vector3<f64>,
+    /// Pad acceleration, world frame (m/s²).
+    pub acceleration: Vector3<f64>,
+    /// Force the pad exerts on the object, world frame (N).
+    pub force: Vector3<f64>,
+    /// Cartesian translational stiffness per world axis (N/m).
+    pub stiffness: Vector3<f64>,
+}
+
+/// The plan of one arm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ArmPlan {
+    /// Contact point on the object, body frame, from the CoM (m).
+    pub contact_point_body: Vector3<f64>,
+    /// Contact normal into the object, body frame (unit).
+    pub contact_normal_body: Vector3<f64>,
+    /// Samples in increasing time.
+    pub samples: Vec<PlanSample>,
+}
+
+impl ArmPlan {
+    /// The sample at time `t`: linear interpolation between neighbours
+    /// (mode of the left one), held before the first and after the last.
+    /// `None` for an empty plan or a non-finite `t`.
+    pub fn sample_at(&self, t: f64) -> Option<PlanSample> {
+        let first = self.samples.first()?;
+        let last = self.samples.last()?;
+        if !t.is_finite() {
+            return None;
+        }
+        if t <= first.t {
+            return Some(PlanSample { t, ..*first });
+        }
+        if t >= last.t {
+            return Some(PlanSample { t, ..*last });
+        }
+        let right = self.samples.partition_point(|s| s.t <= t);
+        let (a, b) = (self.samples.get(right - 1)?, self.samples.get(right)?);
+        let span = b.t - a.t;
+        let w = if span > 0.0 { (t - a.t) / span } else { 0.0 };
+        let lerp = |x: &Vector3<f64>, y: &Vector3<f64>| x + (y - x) * w;
+        Some(PlanSample {
+            t,
+            mode: a.mode,
+            position: lerp(&a.position, &b.position),
+            velocity: lerp(&a.velocity, &b.velocity),
+            acceleration: lerp(&a.acceleration, &b.acceleration),
+            force: lerp(&a.force, &b.force),
+            stiffness: lerp(&a.stiffness, &b.stiffness),
+        })
+    }
+}
+
+/// One sample of the object's planned motion.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ObjectSample {
+    /// Time (s).
+    pub t: f64,
+    /// Planned state.
+    pub state: RigidBodyState,
+}
+
+/// Solver figures of the solve that produced a plan.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct PlanStats {
+    /// Solver iterations.
+    pub iterations: usize,
+    /// Wall-clock time of the solve (ms).
+    pub solve_ms: f64,
+    /// Objective at the solution.
+    pub objective: f64,
+    /// Max constraint violation at the solution.
+    pub violation: f64,
+    /// Whether the solver reported convergence.
+    pub converged: bool,
+    /// Whether the solve was warm-started from a previous plan.
+    pub warm: bool,
+}
+
+/// A complete catching plan for two arms.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    /// Planned time of first contact (s).
+    pub contact_time: f64,
+    /// Per-arm plans (arm 0, arm 1).
+    pub arms: Vec<ArmPlan>,
+    /// The object's planned motion.
+    pub object: Vec<ObjectSample>,
+    /// Solver figures.
+    pub stats: PlanStats,
+}
+
+/// One arm's state when planning starts.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ArmStart {
+    /// Pad-centre position, world frame (m).
+    pub position: Vector3<f64>,
+    /// Pad velocity, world frame (m/s).
+    pub velocity: Vector3<f64>,
+}
+
+/// A contact chosen on the object's surface (body frame).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ContactChoice {
+    /// Contact point from the CoM, body frame (m).
+    pub point_body: Vector3<f64>,
+    /// Unit normal into the object, body frame.
+    pub normal_body: Vector3<f64>,
+}
+
+/// Everything the planner needs for one (re-)plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanningInput {
+    /// Time of `object_state` (s).
+    pub t0: f64,
+    /// Estimated object state at `t0`.
+    pub object_state: RigidBodyState,
+    /// Object mass, inertia and size.
+    pub body: BodyModel,
+    /// Environment acting on the object before contact.
+    pub environment: Environment,
+    /// Contact per arm (arm 0, arm 1).
+    pub contacts: Vec<ContactChoice>,
+    /// Arm states at `t0` (arm 0, arm 1).
+    pub arms: Vec<ArmStart>,
+    /// Predicted time of contact (s): the knot nearest the workspace centre.
+    pub contact_time_guess: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(t: f64, x: f64, mode: ContactMode) -> PlanSample {
+        PlanSample {
+            t,
+            mode,
+            position: Vector3::new(x, 0.0, 0.0),
+            velocity: Vector3::zeros(),
+            acceleration: Vector3::zeros(),
+            force: Vector3::new(2.0 * x, 0.0, 0.0),
+            stiffness: Vector3::repeat(100.0),
+        }
+    }
+
+    #[test]
+    fn sample_at_interpolates_and_holds() {
+        let plan = ArmPlan {
+            contact_point_body: Vector3::zeros(),
+            contact_normal_body: Vector3::x(),
+            samples: vec![
+                sample(0.0, 0.0, ContactMode::Free),
+                sample(1.0, 1.0, ContactMode::Soft),
+            ],
+        };
+        let mid = plan.sample_at(0.25).unwrap();
+        assert!((mid.position.x - 0.25).abs() < 1e-15);
+        assert!((mid.force.x - 0.5).abs() < 1e-15);
+        assert_eq!(mid.mode, ContactMode::Free);
+        assert_eq!(plan.sample_at(-1.0).unwrap().position.x, 0.0);
+        assert_eq!(plan.sample_at(5.0).unwrap().position.x, 1.0);
+        assert_eq!(plan.sample_at(5.0).unwrap().mode, ContactMode::Soft);
+        assert!(plan.sample_at(f64::NAN).is_none());
+    }
+
+    #[test]
+    fn empty_plan_has_no_sample() {
+        let plan = ArmPlan {
+            contact_point_body: Vector3::zeros(),
+            contact_normal_body: Vector3::x(),
+            samples: Vec::new(),
+        };
+        assert!(plan.sample_at(0.0).is_none());
+    }
+
+    #[test]
+    fn modes_serialise_lowercase() {
+        let json = serde_json::to_string(&ContactMode::Stiff).unwrap();
+        assert_eq!(json, "\"stiff\"");
+    }
+}
