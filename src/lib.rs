@@ -12,5 +12,8 @@ pub use hybrid_to;
 pub use iiwa_driver;
 pub use impact;
 
+pub mod commands;
 pub mod mmto_reference;
 pub mod plan;
+pub mod scenario;
+pub mod world;
