@@ -38,37 +38,38 @@ fn held() -> Option<World> {
     Some(world)
 }
 
+fn free_flight() -> Option<World> {
+    World::new(
+        WorldConfig::default(),
+        parked(Scenario::Flying.nominal().init),
+    )
+    .ok()
+}
+
+fn conveyor() -> Option<World> {
+    World::new(
+        WorldConfig::default(),
+        parked(Scenario::Conveyor.nominal().init),
+    )
+    .ok()
+}
+
+/// A world factory.
+type Make = fn() -> Option<World>;
+
 fn bench(c: &mut Criterion) {
-    let cases: Vec<(&str, Box<dyn Fn() -> Option<World>>)> = vec![
-        (
-            "free_flight",
-            Box::new(|| {
-                World::new(
-                    WorldConfig::default(),
-                    parked(Scenario::Flying.nominal().init),
-                )
-                .ok()
-            }),
-        ),
-        ("tether_two_pads_holding", Box::new(held)),
-        (
-            "conveyor_riding",
-            Box::new(|| {
-                World::new(
-                    WorldConfig::default(),
-                    parked(Scenario::Conveyor.nominal().init),
-                )
-                .ok()
-            }),
-        ),
+    let cases: [(&str, Make); 3] = [
+        ("free_flight", free_flight),
+        ("tether_two_pads_holding", held),
+        ("conveyor_riding", conveyor),
     ];
     let mut group = c.benchmark_group("world_1s_at_0.1ms");
     group
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(3))
         .sample_size(10);
-    for (name, make) in &cases {
-        group.bench_function(*name, |b| {
+    for (name, make) in cases {
+        group.bench_function(name, |b| {
             b.iter(|| {
                 let Some(mut world) = make() else {
                     return;
