@@ -204,7 +204,7 @@ fn indirect_force_set_point_gives_the_commanded_force() {
 
 /// Peak contact force of a box hitting an impedance-held pad at 2 m/s converges as the step
 /// shrinks: 0.2 ms vs 0.1 ms vs 0.05 ms, monotonically and at first order (the difference
-/// halves with the step; measured 2345, 2250, 2210 N, limit ~2172 N).
+/// halves with the step; measured 2262, 2209, 2185 N, Richardson limit ~2161 N).
 #[test]
 fn contact_peak_force_converges_with_the_step() {
     let peak = |dt: f64| {
@@ -229,6 +229,7 @@ fn contact_peak_force_converges_with_the_step() {
     };
     let (coarse, mid, fine) = (peak(2e-4), peak(1e-4), peak(5e-5));
     let (d1, d2) = ((coarse - mid).abs(), (mid - fine).abs());
+    println!("peak force at 0.2 / 0.1 / 0.05 ms: {coarse:.1} / {mid:.1} / {fine:.1} N");
     assert!(
         fine > 1000.0,
         "a 2 m/s impact on a stiff pad peaks above 1 kN: {fine}"
@@ -460,8 +461,6 @@ fn passive_collision(speed: f64, angle: f64, yaw: f64, offset: f64) -> (f64, f64
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 16, ..ProptestConfig::default() })]
-
     /// A free pad (zero stiffness, at rest) hit by the box never creates kinetic energy.
     #[test]
     fn passive_collision_never_creates_energy(

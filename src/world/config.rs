@@ -12,8 +12,9 @@ use super::error::WorldError;
 pub struct WorldConfig {
     /// Integration step (s). Default 1e-4: the stiffest mode (pad contact, 1e6 N/m on a
     /// reduced mass of ~1.7 kg, about 760 rad/s) is resolved with ~80 steps per period.
-    /// Peak contact forces converge at first order: for a 2 m/s impact the 0.1 ms peak is
-    /// ~3.5 % above the dt -> 0 limit (2250 N vs ~2172 N), 1.8 % at 0.05 ms.
+    /// Peak contact forces converge at first order (the damper's share): for a 2 m/s
+    /// impact on a held pad the 0.1 ms peak is 2.2 % above the dt -> 0 limit (2209 N vs
+    /// ~2161 N), 1.1 % at 0.05 ms; without contact damping it is within 0.1 %.
     pub dt_s: f64,
     /// Pad (end-effector) sphere radius (m). Default 0.04: a rubber hemisphere of 80 mm
     /// diameter on the F/T sensor, the usual size of catching pads on an iiwa flange.

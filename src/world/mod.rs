@@ -20,6 +20,9 @@
 //!   `delta`), `F_n = max(0, k delta + c delta')` with `c = 2 zeta_c sqrt(k m_red)`,
 //!   `m_red = m m_p / (m + m_p)`, and regularised Coulomb friction (linearly implicit, see
 //!   [`contact`](self) docs). Forces act on both bodies; the object also gets the torque.
+//!   A contact starting inside a step acts for the fraction of the step spent in contact,
+//!   and the damper uses the penetration rate extrapolated half a step (symplectic Euler's
+//!   velocities lag its positions), so peak forces converge in the step.
 //! * **Motion capture**: `(p + n_p, Exp(n_r) q)`, Gaussian, 1 mm and 0.5 deg by default,
 //!   sampled whenever the caller asks (the pipeline asks at 250 Hz).
 //! * **Judge** ([`Outcome`]): caught when stopped (< 0.05 m/s relative to the belt on the
@@ -86,6 +89,8 @@ pub struct World {
     environment: EnvironmentModel,
     pads: [Pad; 2],
     pad_contact_damping: [f64; 2],
+    /// Penetration rate of each pad contact at the previous step (None when apart).
+    previous_rate: [Option<f64>; 2],
     contact_force: [Vector3<f64>; 2],
     normal_force: [f64; 2],
     judge: Judge,
@@ -143,6 +148,7 @@ impl World {
             environment,
             pads,
             pad_contact_damping,
+            previous_rate: [None; 2],
             contact_force: [Vector3::zeros(); 2],
             normal_force: [0.0; 2],
             log: WorldLog::default(),
@@ -332,7 +338,19 @@ impl World {
             };
             let relative = pad.state.velocity - object.point_velocity(&c.lever);
             let rate = -c.normal.dot(&relative);
+            let inverse_pad = 1.0 / pad.mass;
+            // Time-centred damping: in symplectic Euler the velocity lags the position by
+            // half a step, so the damper uses the rate extrapolated to the position's time,
+            // `rate + (rate - previous rate) / 2` (the plain rate once contact begins).
+            // Without it the damper (and the peak force) is markedly less accurate in h.
             let damping = self.pad_contact_damping.get(arm).copied().unwrap_or(0.0);
+            let previous = self
+                .previous_rate
+                .get(arm)
+                .copied()
+                .flatten()
+                .unwrap_or(rate);
+            let centred_rate = 1.5 * rate - 0.5 * previous;
             // A contact that starts within this step acts for the part of it spent in
             // contact (penetration / (rate h)); this removes the onset's grid-phase error.
             let onset = if rate > 0.0 && c.depth < rate * h {
@@ -340,15 +358,9 @@ impl World {
             } else {
                 1.0
             };
-            let f_n = onset
-                * normal_force(
-                    self.config.pad_contact_stiffness_n_m,
-                    damping,
-                    c.depth,
-                    rate,
-                );
+            let k = self.config.pad_contact_stiffness_n_m;
+            let f_n = onset * normal_force(k, damping, c.depth, centred_rate);
             let slip = -(relative - c.normal * c.normal.dot(&relative));
-            let inverse_pad = 1.0 / pad.mass;
             let f_t = friction.force(&slip, f_n, |t| {
                 share as f64 * object.inverse_mass_along(&c.lever, t) + inverse_pad
             });
@@ -358,6 +370,7 @@ impl World {
             normal[arm] = f_n;
             approach[arm] = Some(rate);
         }
+        self.previous_rate = approach;
         self.object.step(h, &wrench.force, &wrench.torque);
         for (pad, force) in self.pads.iter_mut().zip(on_pad.iter()) {
             pad.step(h, force);
