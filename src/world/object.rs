@@ -14,9 +14,22 @@
 //! every step; torque-free motion keeps `L` exactly and the rotational energy to second order.
 
 use estimation::{BodyModel, RigidBodyState};
-use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
 use super::error::WorldError;
+
+/// `Exp(v)`, the unit quaternion of the rotation vector `v`. Below 1e-3 rad (every step at
+/// the usual spin rates) a Taylor series accurate to ~1e-16 replaces the trigonometry.
+fn rotation_exp(v: &Vector3<f64>) -> UnitQuaternion<f64> {
+    let t2 = v.norm_squared();
+    if t2 < 1e-6 {
+        let w = 1.0 - t2 / 8.0 + t2 * t2 / 384.0;
+        let s = 0.5 - t2 / 48.0;
+        UnitQuaternion::new_unchecked(Quaternion::new(w, v.x * s, v.y * s, v.z * s))
+    } else {
+        UnitQuaternion::from_scaled_axis(*v)
+    }
+}
 
 /// A validated body and its current state.
 #[derive(Debug, Clone)]
@@ -123,9 +136,9 @@ impl RigidBox {
         self.position += self.velocity * h - self.gravity * (0.5 * h * h);
         self.angular_momentum += torque * h;
         let w0 = self.inverse_inertia_world * self.angular_momentum;
-        let q_mid = UnitQuaternion::from_scaled_axis(w0 * (0.5 * h)) * self.orientation;
+        let q_mid = rotation_exp(&(w0 * (0.5 * h))) * self.orientation;
         let w_mid = self.inverse_inertia_at(&q_mid) * self.angular_momentum;
-        let mut q = UnitQuaternion::from_scaled_axis(w_mid * h) * self.orientation;
+        let mut q = rotation_exp(&(w_mid * h)) * self.orientation;
         q.renormalize_fast();
         self.orientation = q;
         self.inverse_inertia_world = self.inverse_inertia_at(&q);
@@ -143,6 +156,18 @@ impl RigidBox {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn small_angle_exponential_matches_the_exact_one() {
+        for v in [
+            Vector3::new(1e-4, -2e-4, 3e-4),
+            Vector3::new(5e-4, 5e-4, -5e-4),
+            Vector3::new(0.3, 0.1, -0.2),
+        ] {
+            let exact = UnitQuaternion::from_scaled_axis(v);
+            assert!((rotation_exp(&v).coords - exact.coords).norm() < 1e-15);
+        }
+    }
 
     #[test]
     fn ballistic_flight_is_exact() {
