@@ -473,3 +473,35 @@ proptest! {
         prop_assert!(after <= before * (1.0 + 1e-9), "{before} J -> {after} J");
     }
 }
+
+/// A scripted grasp on the conveyor: when the box reaches the pads they squeeze it with
+/// 80 N each and hold their y position. The box stops in the world frame while the belt
+/// slides under it (friction 2 x 40 N > 21 N of belt drag): caught when judged in the
+/// world frame, not stopped under the belt-relative rule.
+#[test]
+fn conveyor_grasp_is_judged_in_the_configured_frame() {
+    let run = |relative_to_belt: bool| {
+        let setup = Scenario::Conveyor.nominal();
+        let mut config = WorldConfig::default();
+        config.judge_relative_to_belt = relative_to_belt;
+        let surface = 0.275 + config.pad_radius_m;
+        let mut w = World::new(config, setup.init).unwrap();
+        while w.object_state().position.y > 0.62 {
+            w.advance(1e-3).unwrap();
+        }
+        let z = w.object_state().position.z;
+        for (arm, side) in [1.0, -1.0].into_iter().enumerate() {
+            let setpoint = Vector3::new(side * (surface - 0.04), 0.6, z);
+            w.set_command(arm, PadCommand::hold(setpoint, 2000.0))
+                .unwrap();
+        }
+        w.advance(2.0).unwrap();
+        (w.outcome(), w.object_state().linear_velocity.norm())
+    };
+    let (world_frame, speed) = run(false);
+    assert!(speed < 0.01, "held still: {speed} m/s");
+    assert!(world_frame.caught, "{world_frame:?}");
+    let (belt_frame, _) = run(true);
+    assert_eq!(belt_frame.failure, Some(Failure::NotStopped));
+    assert!((belt_frame.final_speed_m_s - 0.5).abs() < 0.01);
+}

@@ -75,6 +75,11 @@ pub struct WorldConfig {
     pub contact_grace_s: f64,
     /// Longest tolerated contact gap of a pad after the grace time (s). Default 0.02.
     pub max_contact_gap_s: f64,
+    /// On the conveyor, judge the object's speed relative to the belt (issue #9's rule: a
+    /// success moves with the belt) rather than in the world frame (a success holds the box
+    /// still while the belt slides under it). Default true (the issue's rule). No effect in
+    /// the other environments.
+    pub judge_relative_to_belt: bool,
     /// A lost object counts as dropped when its CoM ends this far below its height at first
     /// contact (m); otherwise as bounced off. Default 0.1.
     pub drop_distance_m: f64,
@@ -104,6 +109,7 @@ impl Default for WorldConfig {
             stop_window_s: 1.0,
             contact_grace_s: 0.1,
             max_contact_gap_s: 0.02,
+            judge_relative_to_belt: true,
             drop_distance_m: 0.1,
         }
     }

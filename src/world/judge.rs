@@ -1,7 +1,8 @@
 //! The judge: did the pads catch the object?
 //!
 //! A catch succeeds (issue #9) when, after a first contact,
-//! * the object's CoM speed (relative to the belt on the conveyor) stays below
+//! * the object's CoM speed (relative to the belt on the conveyor, unless
+//!   `judge_relative_to_belt` is off) stays below
 //!   `stop_speed_m_s` from some time within `stop_window_s` of first contact to the end of
 //!   the run;
 //! * neither pad loses contact for longer than `max_contact_gap_s` after the first

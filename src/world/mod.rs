@@ -389,7 +389,12 @@ impl World {
         if !finite {
             return Err(WorldError::Diverged { t: self.time() });
         }
-        let speed = (self.object.velocity - self.environment.reference_velocity()).norm();
+        let frame = if self.config.judge_relative_to_belt {
+            self.environment.reference_velocity()
+        } else {
+            Vector3::zeros()
+        };
+        let speed = (self.object.velocity - frame).norm();
         self.judge.observe(StepObservation {
             t: self.time(),
             normal_force: normal,
