@@ -14,3 +14,4 @@ pub use impact;
 
 pub mod mmto_reference;
 pub mod plan;
+pub mod planner;

@@ -1,0 +1,325 @@
+//! The planner's settings: grid, bounds, physical parameters, cost weights
+//! and solver options, each with its unit and default.
+
+use super::PlannerError;
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+/// Largest translational Cartesian stiffness of the iiwa (N/m).
+pub const MAX_STIFFNESS: f64 = 5000.0;
+
+/// How a re-plan (every call after the first) is solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum ReplanStrategy {
+    /// Interior point from the shifted previous primal-dual solution
+    /// (warm-start barrier and pushes), run to convergence.
+    #[default]
+    WarmIpm,
+    /// Full interior-point solve from the cold guess every time (for
+    /// comparison; no warm start).
+    Cold,
+}
+
+/// Settings of the [`super::Planner`].
+///
+/// The defaults follow the reference MMTO (`mmto-reference/README.md` §3.2)
+/// where it defines a value, and are documented otherwise.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+#[non_exhaustive]
+pub struct PlannerConfig {
+    /// Intervals of the approach (free) phase, `≥ 1`. Default 3. The free
+    /// phase spans `[t0, t_c]` with equal, fixed steps.
+    pub free_intervals: usize,
+    /// Intervals of the soft (compression) phase, `≥ 1`. Default 4.
+    pub soft_intervals: usize,
+    /// Intervals of the stiff (restitution) phase, `≥ 1`. Default 4. The
+    /// agnostic variant has one contact phase of `soft + stiff` intervals.
+    pub stiff_intervals: usize,
+    /// Bounds of each contact-phase time step `dT` (s). Default `[0.01, 0.1]`
+    /// (paper VII-A).
+    pub contact_dt_bounds: [f64; 2],
+    /// Shortest approach `t_c − t0` the planner accepts (s). Default 0.02;
+    /// closer to contact, [`PlannerError::ContactTooSoon`].
+    pub min_approach_time: f64,
+    /// Desired (impedance) mass `M_d` of `K = M_d α²` (kg). Default 2.0.
+    pub desired_mass: f64,
+    /// Bounds of the cd-DS parameter `α` (1/s). Default `[1, 50]`, i.e.
+    /// `K ∈ [2, 5000]` N/m; `M_d α_max²` must not exceed 5000 N/m.
+    pub alpha_bounds: [f64; 2],
+    /// Friction coefficient pad/object `μ`. Default 0.5.
+    pub friction: f64,
+    /// Tolerance of "the force at the end of each control mode" `F̄`: the
+    /// normal force at a mode's last knot lies within `±settle` of `F̄`.
+    /// Default 0.05 (the paper's 5 % settling).
+    pub settle_tolerance: f64,
+    /// Robot base positions, world (m). Default `(±0.5, 0, 0)` (arm 0 at +x).
+    pub robot_bases: [Vector3<f64>; 2],
+    /// Height of joint 2 above the base: the workspace centre (m). Default
+    /// 0.36 (iiwa 14 R820).
+    pub joint2_height: f64,
+    /// Workspace sphere radius around joint 2 (m). Default 0.8.
+    pub workspace_radius: f64,
+    /// Pad radius: the planned pad centre sits this far outside the contact
+    /// point along the normal (m). Default 0.02.
+    pub pad_radius: f64,
+    /// Bound on every component of the pad velocity in the approach (m/s).
+    /// Default 3.0.
+    pub max_pad_speed: f64,
+    /// Weight of the pad speed² integral `w_v` (s/m² per s). Default 1.0.
+    pub w_velocity: f64,
+    /// Weight of the contact force² integral `w_F` (N⁻² s⁻¹). Default 1e-3.
+    pub w_force: f64,
+    /// Weight of the soft-mode stiffness² integral (`(N/m)⁻² s⁻¹`). Default 1e-6:
+    /// compliance during compression is worth more than during restitution.
+    pub w_stiffness_soft: f64,
+    /// Weight of the stiff-mode stiffness² integral (`(N/m)⁻² s⁻¹`). Default 1e-7.
+    pub w_stiffness_stiff: f64,
+    /// Weight of the pad acceleration regulariser `w_a Σ ‖Δẋ‖²/dT`. Default 1e-3.
+    pub w_acceleration: f64,
+    /// Weight of the squared body angular velocity left at the last knot
+    /// ((rad/s)⁻²). Default 100. The final linear velocity is held at 0;
+    /// the spin is penalised rather than constrained because point contacts
+    /// cannot exert torque about the axis through both contact points
+    /// (e.g. a swinging box rotating about that axis).
+    pub w_final_spin: f64,
+    /// Pad (sensor + pad) contact stiffness used to price the impact (N/m).
+    /// Default 1e6.
+    pub pad_stiffness: f64,
+    /// Effective mass of the impact along the normal (kg): roughly the pad's
+    /// effective mass in series with the object's share. Default 1.0.
+    pub impact_mass: f64,
+    /// The impact peak `F̂ = c v_n` (with `c` from the impact crate's
+    /// critically damped mass-spring-damper) is charged as a force held for
+    /// this long in the `w_F` integral: `J_imp = w_F τ (c v_n)²` (s). Default
+    /// 0.1 (about one contact phase), i.e. 86 per (m/s)² with the defaults.
+    pub impact_weight_time: f64,
+    /// Weight of the tangential relative velocity at contact as a fraction of
+    /// the normal one (friction bounds the tangential impulse). Default 0.1.
+    pub tangential_impact_fraction: f64,
+    /// Stiffness commanded by the agnostic variant throughout (N/m). Default
+    /// 5000 (the iiwa's stiffest translational setting).
+    pub agnostic_stiffness: f64,
+    /// Smoothing speed of the drag and belt-friction magnitudes (m/s).
+    /// Default 0.01.
+    pub speed_smoothing: f64,
+    /// Solver tolerance (scaled KKT error). Default 1e-6.
+    pub tol: f64,
+    /// Iteration limit per solve. Default 300.
+    pub max_iter: usize,
+    /// How re-plans are solved. Default [`ReplanStrategy::WarmIpm`].
+    pub replan: ReplanStrategy,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        Self {
+            free_intervals: 3,
+            soft_intervals: 4,
+            stiff_intervals: 4,
+            contact_dt_bounds: [0.01, 0.1],
+            min_approach_time: 0.02,
+            desired_mass: 2.0,
+            alpha_bounds: [1.0, 50.0],
+            friction: 0.5,
+            settle_tolerance: 0.05,
+            robot_bases: [Vector3::new(0.5, 0.0, 0.0), Vector3::new(-0.5, 0.0, 0.0)],
+            joint2_height: 0.36,
+            workspace_radius: 0.8,
+            pad_radius: 0.02,
+            max_pad_speed: 3.0,
+            w_velocity: 1.0,
+            w_force: 1e-3,
+            w_stiffness_soft: 1e-6,
+            w_stiffness_stiff: 1e-7,
+            w_acceleration: 1e-3,
+            w_final_spin: 100.0,
+            pad_stiffness: 1e6,
+            impact_mass: 1.0,
+            impact_weight_time: 0.1,
+            tangential_impact_fraction: 0.1,
+            agnostic_stiffness: MAX_STIFFNESS,
+            speed_smoothing: 0.01,
+            tol: 1e-6,
+            max_iter: 300,
+            replan: ReplanStrategy::WarmIpm,
+        }
+    }
+}
+
+fn bad(name: &'static str, reason: &'static str) -> PlannerError {
+    PlannerError::InvalidConfig { name, reason }
+}
+
+fn positive(name: &'static str, v: f64) -> Result<(), PlannerError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(bad(name, "must be finite and > 0"))
+    }
+}
+
+fn non_negative(name: &'static str, v: f64) -> Result<(), PlannerError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(bad(name, "must be finite and >= 0"))
+    }
+}
+
+impl PlannerConfig {
+    /// Workspace centres (joint 2 of each arm), world (m).
+    pub fn workspace_centres(&self) -> [Vector3<f64>; 2] {
+        self.robot_bases
+            .map(|b| b + Vector3::new(0.0, 0.0, self.joint2_height))
+    }
+
+    /// Total contact intervals (soft + stiff).
+    pub fn contact_intervals(&self) -> usize {
+        self.soft_intervals + self.stiff_intervals
+    }
+
+    /// Impact peak force per m/s of normal approach speed: a critically
+    /// damped `impact_mass` on `pad_stiffness` (impact crate's
+    /// `MassSpringDamper`) (N s/m).
+    ///
+    /// # Errors
+    /// [`PlannerError::InvalidConfig`] if the impact parameters are invalid.
+    pub fn impact_peak_per_speed(&self) -> Result<f64, PlannerError> {
+        let invalid = |_| bad("pad_stiffness", "invalid impact parameters");
+        let msd = impact::MassSpringDamper::critically_damped(self.impact_mass, self.pad_stiffness)
+            .map_err(invalid)?;
+        Ok(msd.impact(1.0).map_err(invalid)?.max_force)
+    }
+
+    /// Weight of the squared normal approach speed at contact, `w_F τ c²`
+    /// with `c` = [`PlannerConfig::impact_peak_per_speed`] ((m/s)⁻²).
+    ///
+    /// # Errors
+    /// As [`PlannerConfig::impact_peak_per_speed`].
+    pub fn impact_weight(&self) -> Result<f64, PlannerError> {
+        let c = self.impact_peak_per_speed()?;
+        Ok(self.w_force * self.impact_weight_time * c * c)
+    }
+
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`PlannerError::InvalidConfig`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), PlannerError> {
+        for (name, v) in [
+            ("free_intervals", self.free_intervals),
+            ("soft_intervals", self.soft_intervals),
+            ("stiff_intervals", self.stiff_intervals),
+        ] {
+            if v == 0 || v > 64 {
+                return Err(bad(name, "must lie in 1..=64"));
+            }
+        }
+        if self.max_iter == 0 {
+            return Err(bad("max_iter", "must be >= 1"));
+        }
+        let [dl, du] = self.contact_dt_bounds;
+        if !(dl.is_finite() && du.is_finite() && dl > 0.0 && dl <= du) {
+            return Err(bad("contact_dt_bounds", "need 0 < lower <= upper"));
+        }
+        let [al, au] = self.alpha_bounds;
+        if !(al.is_finite() && au.is_finite() && al > 0.0 && al <= au) {
+            return Err(bad("alpha_bounds", "need 0 < lower <= upper"));
+        }
+        positive("desired_mass", self.desired_mass)?;
+        if self.desired_mass * au * au > MAX_STIFFNESS * (1.0 + 1e-12) {
+            return Err(bad("alpha_bounds", "M_d α_max² exceeds 5000 N/m"));
+        }
+        for (name, v) in [
+            ("min_approach_time", self.min_approach_time),
+            ("friction", self.friction),
+            ("settle_tolerance", self.settle_tolerance),
+            ("workspace_radius", self.workspace_radius),
+            ("max_pad_speed", self.max_pad_speed),
+            ("pad_stiffness", self.pad_stiffness),
+            ("impact_mass", self.impact_mass),
+            ("agnostic_stiffness", self.agnostic_stiffness),
+            ("speed_smoothing", self.speed_smoothing),
+            ("tol", self.tol),
+        ] {
+            positive(name, v)?;
+        }
+        if self.settle_tolerance >= 1.0 {
+            return Err(bad("settle_tolerance", "must be < 1"));
+        }
+        if self.agnostic_stiffness > MAX_STIFFNESS {
+            return Err(bad("agnostic_stiffness", "exceeds 5000 N/m"));
+        }
+        for (name, v) in [
+            ("joint2_height", self.joint2_height),
+            ("pad_radius", self.pad_radius),
+            ("w_velocity", self.w_velocity),
+            ("w_force", self.w_force),
+            ("w_stiffness_soft", self.w_stiffness_soft),
+            ("w_stiffness_stiff", self.w_stiffness_stiff),
+            ("w_acceleration", self.w_acceleration),
+            ("w_final_spin", self.w_final_spin),
+            ("impact_weight_time", self.impact_weight_time),
+            (
+                "tangential_impact_fraction",
+                self.tangential_impact_fraction,
+            ),
+        ] {
+            non_negative(name, v)?;
+        }
+        if !self
+            .robot_bases
+            .iter()
+            .all(|b| b.iter().all(|x| x.is_finite()))
+        {
+            return Err(bad("robot_bases", "not finite"));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_is_valid_and_round_trips() {
+        let c = PlannerConfig::default();
+        assert!(c.validate().is_ok());
+        let json = serde_json::to_string(&c).unwrap_or_default();
+        let back: PlannerConfig = serde_json::from_str(&json).unwrap_or_default();
+        assert_eq!(back, c);
+    }
+
+    #[test]
+    fn rejects_stiffness_above_the_iiwa_limit() {
+        let c = PlannerConfig {
+            alpha_bounds: [1.0, 60.0],
+            ..PlannerConfig::default()
+        };
+        assert!(matches!(
+            c.validate(),
+            Err(PlannerError::InvalidConfig {
+                name: "alpha_bounds",
+                ..
+            })
+        ));
+        let c = PlannerConfig {
+            soft_intervals: 0,
+            ..PlannerConfig::default()
+        };
+        assert!(c.validate().is_err());
+    }
+
+    #[test]
+    fn impact_weight_prices_about_a_kilonewton_per_metre_per_second() {
+        let c = PlannerConfig::default();
+        let w = c.impact_weight().unwrap_or(0.0);
+        // Critically damped 1 kg on 1e6 N/m: peak ≈ 0.74 kN per m/s.
+        let peak = (w / (c.w_force * c.impact_weight_time)).sqrt();
+        assert!(peak > 500.0 && peak < 1200.0, "{peak}");
+    }
+}

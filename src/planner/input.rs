@@ -1,0 +1,327 @@
+//! Checks a [`PlanningInput`] and turns it into the NLP's structure and
+//! parameters: the predicted approach, the state at contact, the contact
+//! geometry and the arm starts.
+
+use super::config::PlannerConfig;
+use super::formulation::{ContactEnvironment, Structure};
+use super::layout::{param, Layout};
+use super::{PlannerError, PlannerVariant};
+use crate::plan::PlanningInput;
+use estimation::{Environment, Predictor, PredictorSettings, RigidBodyState};
+use nalgebra::{Matrix3, Vector3};
+
+/// One arm's contact, normalised, with its tangent basis (body frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct ArmContact {
+    pub point: Vector3<f64>,
+    pub normal: Vector3<f64>,
+    pub t1: Vector3<f64>,
+    pub t2: Vector3<f64>,
+    /// Pad centre `r − ρν` (body).
+    pub pad: Vector3<f64>,
+}
+
+/// A checked input with everything the NLP needs.
+#[derive(Debug, Clone)]
+pub(crate) struct Prepared {
+    pub structure: Structure,
+    pub t0: f64,
+    pub contact_time: f64,
+    pub dt_free: f64,
+    /// Predicted object states at the approach knots `0..=nf` (the last at contact).
+    pub approach: Vec<RigidBodyState>,
+    /// `R_c`.
+    pub rotation: Matrix3<f64>,
+    /// Body angular velocity at contact.
+    pub omega_body: Vector3<f64>,
+    pub contacts: [ArmContact; 2],
+    pub tension: f64,
+}
+
+fn finite3(v: &Vector3<f64>) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+fn tangents(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let axis = if n.x.abs() <= n.y.abs() && n.x.abs() <= n.z.abs() {
+        Vector3::x()
+    } else if n.y.abs() <= n.z.abs() {
+        Vector3::y()
+    } else {
+        Vector3::z()
+    };
+    let t1 = n.cross(&axis).normalize();
+    (t1, n.cross(&t1))
+}
+
+fn contact_environment(env: &Environment) -> ContactEnvironment {
+    match env {
+        Environment::FreeFlight(f) => ContactEnvironment::Free {
+            drag: f.drag_coefficient,
+        },
+        Environment::Tether(t) => ContactEnvironment::Tether {
+            anchor: t.anchor.into(),
+            length: t.length,
+            attachment: t.attachment.into(),
+        },
+        // The belt's support and friction are not modelled during contact:
+        // the pads hold the object as if lifted (documented limitation).
+        _ => ContactEnvironment::Free { drag: 0.0 },
+    }
+}
+
+/// Tension that keeps the tether's length constant to second order at
+/// `state` (the predictor's index-reduced tether force).
+fn consistent_tension(
+    state: &RigidBodyState,
+    mass: f64,
+    gravity: &Vector3<f64>,
+    inertia: &Matrix3<f64>,
+    anchor: &Vector3<f64>,
+    attachment: &Vector3<f64>,
+) -> f64 {
+    let r = state.orientation.to_rotation_matrix().into_inner();
+    let rho = r * attachment;
+    let d = state.position + rho - anchor;
+    let len = d.norm();
+    if len <= 0.0 {
+        return 0.0;
+    }
+    let n = d / len;
+    let w = state.angular_velocity;
+    let iw = r * inertia * r.transpose();
+    let Some(iw_inv) = iw.try_inverse() else {
+        return 0.0;
+    };
+    let a_dot = state.linear_velocity + w.cross(&rho);
+    let acc0 = gravity + (iw_inv * (-w.cross(&(iw * w)))).cross(&rho) + w.cross(&w.cross(&rho));
+    let acc1 = -n / mass + (iw_inv * (-rho.cross(&n))).cross(&rho);
+    let den = d.dot(&acc1);
+    if den.abs() < 1e-12 {
+        return 0.0;
+    }
+    (-(d.dot(&acc0) + a_dot.dot(&a_dot)) / den).max(0.0)
+}
+
+/// Checks `input` and prepares the NLP data.
+///
+/// # Errors
+/// The [`PlannerError`] naming what is wrong with the input.
+pub(crate) fn prepare(
+    config: &PlannerConfig,
+    variant: PlannerVariant,
+    input: &PlanningInput,
+) -> Result<Prepared, PlannerError> {
+    if !input.t0.is_finite() || !input.contact_time_guess.is_finite() {
+        return Err(PlannerError::NonFiniteInput { field: "time" });
+    }
+    if !input.object_state.is_finite() {
+        return Err(PlannerError::NonFiniteInput {
+            field: "object_state",
+        });
+    }
+    for (what, got) in [
+        ("contacts", input.contacts.len()),
+        ("arms", input.arms.len()),
+    ] {
+        if got != 2 {
+            return Err(PlannerError::WrongArmCount { what, got });
+        }
+    }
+    input
+        .body
+        .validate()
+        .map_err(|e| PlannerError::InvalidBody(e.to_string()))?;
+    input
+        .environment
+        .validate()
+        .map_err(|e| PlannerError::InvalidEnvironment(e.to_string()))?;
+    let approach_time = input.contact_time_guess - input.t0;
+    if approach_time < config.min_approach_time {
+        return Err(PlannerError::ContactTooSoon {
+            approach: approach_time,
+            min: config.min_approach_time,
+        });
+    }
+    let mut contacts = [ArmContact {
+        point: Vector3::zeros(),
+        normal: Vector3::x(),
+        t1: Vector3::y(),
+        t2: Vector3::z(),
+        pad: Vector3::zeros(),
+    }; 2];
+    for (arm, (choice, start)) in input.contacts.iter().zip(&input.arms).enumerate() {
+        if !finite3(&choice.point_body) || !finite3(&choice.normal_body) {
+            return Err(PlannerError::NonFiniteInput { field: "contacts" });
+        }
+        if !finite3(&start.position) || !finite3(&start.velocity) {
+            return Err(PlannerError::NonFiniteInput { field: "arms" });
+        }
+        let len = choice.normal_body.norm();
+        if len < 1e-9 {
+            return Err(PlannerError::InvalidContact {
+                arm,
+                reason: "zero normal",
+            });
+        }
+        let normal = choice.normal_body / len;
+        let (t1, t2) = tangents(&normal);
+        if let Some(slot) = contacts.get_mut(arm) {
+            *slot = ArmContact {
+                point: choice.point_body,
+                normal,
+                t1,
+                t2,
+                pad: choice.point_body - normal * config.pad_radius,
+            };
+        }
+    }
+    let body = &input.body;
+    let inertia = body.inertia.unwrap_or_else(|| {
+        let d = body.dimensions.component_mul(&body.dimensions);
+        Matrix3::from_diagonal(&Vector3::new(d.y + d.z, d.x + d.z, d.x + d.y)) * (body.mass / 12.0)
+    });
+    let inverse = inertia
+        .try_inverse()
+        .ok_or_else(|| PlannerError::InvalidBody("singular inertia".to_owned()))?;
+    let m3 = |m: &Matrix3<f64>| -> [[f64; 3]; 3] {
+        std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
+    };
+    let environment = contact_environment(&input.environment);
+    let structure = Structure {
+        variant,
+        environment,
+        mass: body.mass,
+        gravity: body.gravity.into(),
+        inertia: m3(&inertia),
+        inverse_inertia: m3(&inverse),
+    };
+    let nf = config.free_intervals;
+    let dt_free = approach_time / nf as f64;
+    let predictor = Predictor::new(body, &input.environment, &PredictorSettings::default())
+        .map_err(|e| PlannerError::Prediction(e.to_string()))?;
+    let times: Vec<f64> = (1..=nf).map(|n| input.t0 + n as f64 * dt_free).collect();
+    let knots = predictor
+        .predict(input.t0, &input.object_state, &times)
+        .map_err(|e| PlannerError::Prediction(e.to_string()))?;
+    let mut approach = vec![input.object_state];
+    approach.extend(knots.iter().map(|k| k.state));
+    let at_contact = approach.last().copied().unwrap_or(input.object_state);
+    if !at_contact.is_finite() {
+        return Err(PlannerError::Prediction("non-finite prediction".to_owned()));
+    }
+    let rotation = at_contact.orientation.to_rotation_matrix().into_inner();
+    let omega_body = rotation.transpose() * at_contact.angular_velocity;
+    let tension = match input.environment {
+        Environment::Tether(t) => consistent_tension(
+            &at_contact,
+            body.mass,
+            &body.gravity,
+            &inertia,
+            &t.anchor,
+            &t.attachment,
+        ),
+        _ => 0.0,
+    };
+    Ok(Prepared {
+        structure,
+        t0: input.t0,
+        contact_time: input.contact_time_guess,
+        dt_free,
+        approach,
+        rotation,
+        omega_body,
+        contacts,
+        tension,
+    })
+}
+
+impl Prepared {
+    /// The parameter block of `layout` for this input.
+    pub fn parameters(&self, layout: &Layout, input: &PlanningInput) -> Vec<f64> {
+        let mut p = vec![0.0; layout.param_len];
+        let mut put = |at: usize, v: &Vector3<f64>| {
+            for (i, x) in v.iter().enumerate() {
+                if let Some(slot) = p.get_mut(at + i) {
+                    *slot = *x;
+                }
+            }
+        };
+        let contact = self.approach.last().copied().unwrap_or(input.object_state);
+        put(param::POS, &contact.position);
+        for i in 0..3 {
+            put(param::ROT + 3 * i, &self.rotation.row(i).transpose());
+        }
+        put(param::VEL, &contact.linear_velocity);
+        put(param::OMEGA, &self.omega_body);
+        for (k, (c, start)) in self.contacts.iter().zip(&input.arms).enumerate() {
+            let base = param::ARM + k * param::ARM_LEN;
+            put(base + param::R, &c.point);
+            put(base + param::NU, &c.normal);
+            put(base + param::T1, &c.t1);
+            put(base + param::T2, &c.t2);
+            put(base + param::RPAD, &c.pad);
+            put(base + param::XE0, &start.position);
+            put(base + param::VE0, &start.velocity);
+            for n in 1..layout.nf {
+                let Some(s) = self.approach.get(n) else {
+                    continue;
+                };
+                let r = s.orientation.to_rotation_matrix().into_inner();
+                let at = layout.plane(k, n) - layout.params;
+                put(at, &(s.position + r * c.pad));
+                put(at + 3, &(r * c.normal));
+            }
+        }
+        if let Some(slot) = p.get_mut(param::DT_FREE) {
+            *slot = self.dt_free;
+        }
+        if let Some(slot) = p.get_mut(param::TENSION) {
+            *slot = self.tension;
+        }
+        p
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use estimation::Tether;
+    use nalgebra::UnitQuaternion;
+
+    #[test]
+    fn tangent_basis_is_orthonormal() {
+        for n in [
+            Vector3::x(),
+            -Vector3::y(),
+            Vector3::new(0.3, -0.5, 0.8).normalize(),
+        ] {
+            let (t1, t2) = tangents(&n);
+            assert!(t1.dot(&n).abs() < 1e-14 && t2.dot(&n).abs() < 1e-14);
+            assert!((t1.norm() - 1.0).abs() < 1e-14 && t1.dot(&t2).abs() < 1e-14);
+            assert!((t1.cross(&t2) - n).norm() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn tension_of_a_hanging_box_at_rest_is_its_weight() {
+        let tether = Tether::default();
+        let state = RigidBodyState {
+            position: tether.anchor - Vector3::new(0.0, 0.0, tether.length + 0.21),
+            orientation: UnitQuaternion::identity(),
+            linear_velocity: Vector3::zeros(),
+            angular_velocity: Vector3::zeros(),
+        };
+        let body = estimation::BodyModel::default();
+        let i = body.inertia.unwrap_or_else(Matrix3::identity);
+        let t = consistent_tension(
+            &state,
+            4.2,
+            &body.gravity,
+            &i,
+            &tether.anchor,
+            &tether.attachment,
+        );
+        assert!((t - 4.2 * 9.81).abs() < 1e-9, "{t}");
+    }
+}

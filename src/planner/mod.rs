@@ -1,0 +1,389 @@
+//! The catching planner: impact-aware multi-mode trajectory optimisation of
+//! the pads' motion, contact forces and stiffness (paper Sec. V, issue #9 §2).
+//!
+//! # The problem
+//! Approach knots `n = 0..=nf` span `[t0, t_c]` with a fixed step
+//! `(t_c − t0)/nf` (`t_c` = the input's contact time: the predicted knot
+//! nearest the workspace centre, where the contacts were selected). Before
+//! contact the object's motion does not depend on the arms, so it is taken
+//! from [`estimation::Predictor`] under the input's environment (free
+//! flight, tether, conveyor) — exactly the predictor's model, and no object
+//! variables before contact. Contact knots `j = 0..=nc` (aware: `ns` soft,
+//! then stiff; agnostic: one phase) carry the object state
+//! `s = (p, Θ, v, ω)` (`R = R_c R(Θ)`, `Θ` ZYX Euler angles relative to
+//! the predicted attitude at contact, `ω` body), with `s_0` the prediction
+//! at `t_c` and `v_nc = 0` substituted (`ω_nc` penalised, see
+//! [`PlannerConfig::w_final_spin`]). Per arm `k`, the pad centre is
+//! `x_k` (variables on the approach, the object's material point
+//! `p + R(r_k − ρ ν_k)` in contact) and the contact force is
+//! `F_k = R (F_N ν_k + f₁ t₁ + f₂ t₂)` (body basis of the contact face).
+//! ```text
+//! min  Σ_approach dT_f/2 w_v(‖ẋ_n‖²+‖ẋ_n+1‖²) + Σ_contact dT_j/2 (ℓ_j + ℓ_j+1)
+//!      + w_a Σ ‖Δẋ‖²/dT  [+ Σ_mode w_K,mode (M_d α²)² T_mode
+//!      + Σ_k w_n (n·(ẋ⁻_k − ċ_k))² + w_t ‖(ẋ⁻_k − ċ_k)_t‖²]     ℓ = Σ_k w_v‖ẋ_k‖² + w_F‖F_k‖²
+//! s.t. trapezoidal pad approach ending at the contact point (velocity jump
+//!      ẋ⁻ → ċ at t_c), pads outside the predicted contact faces and inside
+//!      the workspace spheres, |ẋ| ≤ v_max; trapezoidal object dynamics
+//!      in contact with gravity, the pads' forces and the environment
+//!      (tether tension T ≥ 0 with the length held, or drag); F_N ≥ 0,
+//!      |f₁|, |f₂| ≤ μ/√2 F_N (the pyramid inside the cone: linear, no
+//!      degenerate apex); dT ∈ [dT_l, dT_u] constant per phase;
+//!      [aware: exact cd-DS steps of F_N from (0, 0) at first contact with
+//!      α_{k,mode}, targets F̄ met within ±5 % at each mode's end,
+//!      α ∈ [α_l, α_u] (K = M_d α² ≤ 5000 N/m), α_soft ≤ α_stiff]
+//! ```
+//! The impact term prices the normal approach speed `v_n` by the impact
+//! crate's pad impact: a critically damped `impact_mass` on `pad_stiffness`
+//! peaks at `c v_n` (≈ 0.74 kN per m/s with the defaults), charged as that
+//! force held for `impact_weight_time` in the `w_F` integral.
+//!
+//! # Features
+//! - [`Planner::plan`]: cold the first time, then warm-started from the
+//!   previous solution shifted to the new `t0` (the contact part is anchored
+//!   at `t_c` and kept; approach knots re-sampled); the model is compiled once
+//!   per structure (variant, environment kind, body) and every input enters
+//!   as fixed variables (parameters);
+//! - [`PlannerVariant::Agnostic`], the paper's ablation on the same grid and
+//!   object model: one contact phase, forces free in the cone from the first
+//!   contact knot, no cd-DS, no impact term, constant commanded stiffness;
+//! - typed [`PlannerError`]s for bad input; a solver failure is a plan with
+//!   `stats.converged = false`.
+//!
+//! # Limitations
+//! - the contact time is the input's (no timing optimisation before contact);
+//! - on the conveyor the belt's support and friction are not modelled during
+//!   contact (the pads hold the object as if lifted off the belt);
+//! - contact points are fixed on the body for the whole contact.
+
+mod config;
+mod formulation;
+mod guess;
+mod input;
+mod kinematics;
+mod layout;
+mod output;
+
+pub use config::{PlannerConfig, ReplanStrategy, MAX_STIFFNESS};
+pub use output::PlanDetails;
+
+use crate::plan::{Plan, PlanStats, PlanningInput};
+use formulation::Structure;
+use hybrid_to::model::{ModelError, Problem};
+use hybrid_to::{
+    EvalError, EvalOutput, EvalRequest, IpmSettings, IpmSolver, Iterate, Nlp, NlpBounds, NlpDims,
+    Solution,
+};
+use layout::Layout;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Which formulation the planner solves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PlannerVariant {
+    /// Soft and stiff modes, cd-DS force model, impact term (ours).
+    Aware,
+    /// The paper's impact-agnostic baseline.
+    Agnostic,
+}
+
+impl PlannerVariant {
+    /// `aware` or `agnostic`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Aware => "aware",
+            Self::Agnostic => "agnostic",
+        }
+    }
+}
+
+/// What can go wrong planning.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlannerError {
+    /// A configuration field is out of range.
+    #[error("invalid planner setting `{name}`: {reason}")]
+    InvalidConfig {
+        /// Field name.
+        name: &'static str,
+        /// Why.
+        reason: &'static str,
+    },
+    /// A time, state or vector of the input is not finite.
+    #[error("non-finite planning input: {field}")]
+    NonFiniteInput {
+        /// Which part.
+        field: &'static str,
+    },
+    /// The input does not have exactly two arms or contacts.
+    #[error("expected 2 {what}, got {got}")]
+    WrongArmCount {
+        /// `contacts` or `arms`.
+        what: &'static str,
+        /// How many were given.
+        got: usize,
+    },
+    /// The body model is invalid (e.g. non-positive mass).
+    #[error("invalid body: {0}")]
+    InvalidBody(String),
+    /// The environment model is invalid.
+    #[error("invalid environment: {0}")]
+    InvalidEnvironment(String),
+    /// A contact is unusable.
+    #[error("invalid contact of arm {arm}: {reason}")]
+    InvalidContact {
+        /// Arm index.
+        arm: usize,
+        /// Why.
+        reason: &'static str,
+    },
+    /// Contact is closer than the configured minimum approach time.
+    #[error("contact in {approach} s, less than the minimum approach {min} s")]
+    ContactTooSoon {
+        /// `contact_time_guess − t0` (s).
+        approach: f64,
+        /// Configured minimum (s).
+        min: f64,
+    },
+    /// The predictor rejected the input.
+    #[error("prediction failed: {0}")]
+    Prediction(String),
+    /// Building the NLP failed.
+    #[error("building the NLP failed: {0}")]
+    Model(String),
+}
+
+impl From<ModelError> for PlannerError {
+    fn from(e: ModelError) -> Self {
+        Self::Model(e.to_string())
+    }
+}
+
+/// The compiled NLP with its current bounds and start.
+struct PlannerNlp {
+    problem: Problem,
+    bounds: NlpBounds,
+    start: Vec<f64>,
+}
+
+impl Nlp for PlannerNlp {
+    fn dims(&self) -> NlpDims {
+        self.problem.dims()
+    }
+    fn bounds(&self, out: &mut NlpBounds) {
+        out.clone_from(&self.bounds);
+    }
+    fn initial_point(&self, out: &mut Iterate) {
+        *out = Iterate::primal(self.start.clone());
+    }
+    fn eval(
+        &mut self,
+        x: &[f64],
+        request: &EvalRequest<'_>,
+        out: &mut EvalOutput,
+    ) -> Result<(), EvalError> {
+        self.problem.eval(x, request, out)
+    }
+}
+
+/// A compiled model for one structure.
+struct Compiled {
+    structure: Structure,
+    layout: Layout,
+    nlp: PlannerNlp,
+    solver: IpmSolver,
+}
+
+/// The previous solve, for warm starts.
+struct Previous {
+    solution: Solution,
+    t0: f64,
+    dt_free: f64,
+}
+
+/// The catching planner (see the module docs).
+pub struct Planner {
+    config: PlannerConfig,
+    variant: PlannerVariant,
+    compiled: Option<Compiled>,
+    previous: Option<Previous>,
+    details: Option<PlanDetails>,
+}
+
+impl std::fmt::Debug for Planner {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Planner")
+            .field("variant", &self.variant)
+            .field("compiled", &self.compiled.is_some())
+            .field("warm", &self.previous.is_some())
+            .finish()
+    }
+}
+
+impl Planner {
+    /// A planner with a validated configuration.
+    ///
+    /// # Errors
+    /// [`PlannerError::InvalidConfig`].
+    pub fn new(config: PlannerConfig, variant: PlannerVariant) -> Result<Self, PlannerError> {
+        config.validate()?;
+        Ok(Self {
+            config,
+            variant,
+            compiled: None,
+            previous: None,
+            details: None,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &PlannerConfig {
+        &self.config
+    }
+
+    /// The variant.
+    pub fn variant(&self) -> PlannerVariant {
+        self.variant
+    }
+
+    /// Forgets the previous solution: the next plan is cold.
+    pub fn reset(&mut self) {
+        self.previous = None;
+    }
+
+    /// Figures of the last plan (impact speeds, peaks, stiffness, sizes).
+    pub fn last_details(&self) -> Option<&PlanDetails> {
+        self.details.as_ref()
+    }
+
+    fn solver_settings(&self, warm: bool) -> IpmSettings {
+        let mut s = if warm {
+            let mut s = IpmSettings::default();
+            s.warm_start_mu_init = 1e-3;
+            s.warm_start_bound_push = 1e-6;
+            s.warm_start_bound_frac = 1e-6;
+            s.warm_start_mult_bound_push = 1e-6;
+            s
+        } else {
+            IpmSettings::default()
+        };
+        s.tol = self.config.tol;
+        s.max_iter = self.config.max_iter;
+        s
+    }
+
+    /// Plans (or re-plans) a catch.
+    ///
+    /// # Errors
+    /// A [`PlannerError`] for invalid input; solver failures are reported
+    /// in `stats.converged`.
+    pub fn plan(&mut self, input: &PlanningInput) -> Result<Plan, PlannerError> {
+        let started = Instant::now();
+        let prep = input::prepare(&self.config, self.variant, input)?;
+        let rebuild = self
+            .compiled
+            .as_ref()
+            .is_none_or(|c| c.structure != prep.structure);
+        if rebuild {
+            let tether = matches!(
+                prep.structure.environment,
+                formulation::ContactEnvironment::Tether { .. }
+            );
+            let layout = Layout::new(&self.config, self.variant, tether);
+            let params = prep.parameters(&layout, input);
+            let x0 = guess::cold_guess(&self.config, &layout, &prep, input, &params);
+            let problem = formulation::build(&self.config, &prep.structure, &layout, &x0)?;
+            let mut bounds = NlpBounds::default();
+            problem.bounds(&mut bounds);
+            let solver = IpmSolver::new(self.solver_settings(false))
+                .map_err(|e| PlannerError::Model(e.to_string()))?;
+            self.compiled = Some(Compiled {
+                structure: prep.structure.clone(),
+                layout,
+                nlp: PlannerNlp {
+                    problem,
+                    bounds,
+                    start: x0,
+                },
+                solver,
+            });
+            self.previous = None;
+        }
+        let warm_allowed = self.config.replan == ReplanStrategy::WarmIpm;
+        let warm_settings = self.solver_settings(true);
+        let cold_settings = self.solver_settings(false);
+        let config = &self.config;
+        let Some(compiled) = self.compiled.as_mut() else {
+            return Err(PlannerError::Model("no compiled model".to_owned()));
+        };
+        let layout = &compiled.layout;
+        let params = prep.parameters(layout, input);
+        for (i, p) in params.iter().enumerate() {
+            let j = layout.params + i;
+            if let (Some(lo), Some(hi)) = (
+                compiled.nlp.bounds.x_lower.get_mut(j),
+                compiled.nlp.bounds.x_upper.get_mut(j),
+            ) {
+                *lo = *p;
+                *hi = *p;
+            }
+        }
+        let previous = self.previous.as_ref().filter(|_| warm_allowed);
+        let solution = match previous {
+            Some(prev) => {
+                let x = guess::shifted_guess(
+                    layout,
+                    &prev.solution.x,
+                    prev.t0,
+                    prev.dt_free,
+                    &prep,
+                    &params,
+                );
+                let start = Iterate {
+                    x,
+                    lambda: Some(prev.solution.lambda.clone()),
+                    z_lower: Some(prev.solution.z_lower.clone()),
+                    z_upper: Some(prev.solution.z_upper.clone()),
+                };
+                let _ = compiled.solver.set_settings(warm_settings);
+                compiled.solver.solve_from(&mut compiled.nlp, &start)
+            }
+            None => {
+                compiled.nlp.start = guess::cold_guess(config, layout, &prep, input, &params);
+                let _ = compiled.solver.set_settings(cold_settings);
+                compiled.solver.solve(&mut compiled.nlp)
+            }
+        };
+        let converged = solution.status.is_success();
+        let stats = PlanStats {
+            iterations: solution.iterations,
+            solve_ms: started.elapsed().as_secs_f64() * 1e3,
+            objective: solution.objective,
+            violation: solution.kkt.primal_infeasibility,
+            converged,
+            warm: previous.is_some(),
+        };
+        let ctx = output::OutputContext {
+            config,
+            layout,
+            prep: &prep,
+            constraints: compiled.nlp.problem.m(),
+        };
+        let (plan, details) = output::assemble(&ctx, &solution.x, stats);
+        tracing::debug!(
+            target: "impact_catching::planner",
+            variant = self.variant.name(),
+            iterations = solution.iterations,
+            status = ?solution.status,
+            solve_ms = stats.solve_ms,
+            "plan"
+        );
+        self.previous = converged.then(|| Previous {
+            solution,
+            t0: prep.t0,
+            dt_free: prep.dt_free,
+        });
+        self.details = Some(details);
+        Ok(plan)
+    }
+}

@@ -1,0 +1,321 @@
+//! The catching planner on swing-like and flying-like inputs: convergence,
+//! the impact-aware properties, constraints at the solution, warm re-plans
+//! and bad input.
+
+use estimation::{
+    BodyModel, Environment, FreeFlight, Predictor, PredictorSettings, RigidBodyState, Tether,
+};
+use impact_catching::plan::{ArmStart, ContactChoice, ContactMode, Plan, PlanningInput};
+use impact_catching::planner::{
+    PlanDetails, Planner, PlannerConfig, PlannerError, PlannerVariant, MAX_STIFFNESS,
+};
+use nalgebra::{UnitQuaternion, Vector3};
+
+fn contacts() -> Vec<ContactChoice> {
+    vec![
+        ContactChoice {
+            point_body: Vector3::new(0.275, 0.0, 0.0),
+            normal_body: Vector3::new(-1.0, 0.0, 0.0),
+        },
+        ContactChoice {
+            point_body: Vector3::new(-0.275, 0.0, 0.0),
+            normal_body: Vector3::new(1.0, 0.0, 0.0),
+        },
+    ]
+}
+
+fn arms(z: f64) -> Vec<ArmStart> {
+    [0.5, -0.5]
+        .map(|x| ArmStart {
+            position: Vector3::new(x, 0.05, z),
+            velocity: Vector3::zeros(),
+        })
+        .to_vec()
+}
+
+/// A box swinging on the default 3 m tether, released from rest at 20°,
+/// planned 0.25 s before it passes the bottom (≈ 1.8 m/s).
+fn swing_input() -> PlanningInput {
+    let tether = Tether::default();
+    let body = BodyModel::default();
+    let env = Environment::Tether(tether);
+    let angle = 20_f64.to_radians();
+    let reach = tether.length + tether.attachment.z;
+    let release = RigidBodyState {
+        position: tether.anchor + Vector3::new(0.0, angle.sin(), -angle.cos()) * reach,
+        orientation: UnitQuaternion::from_euler_angles(-angle, 0.0, 0.0),
+        linear_velocity: Vector3::zeros(),
+        angular_velocity: Vector3::zeros(),
+    };
+    let predictor = Predictor::new(&body, &env, &PredictorSettings::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let knots = predictor
+        .predict_uniform(0.0, &release, 120, 0.01)
+        .unwrap_or_else(|e| panic!("{e}"));
+    // The bottom of the swing: the knot with the lowest CoM.
+    let bottom = knots
+        .iter()
+        .min_by(|a, b| a.state.position.z.total_cmp(&b.state.position.z))
+        .map_or(0.9, |k| k.t);
+    let t0 = bottom - 0.25;
+    let start = predictor
+        .predict(0.0, &release, &[t0])
+        .unwrap_or_else(|e| panic!("{e}"));
+    PlanningInput {
+        t0,
+        object_state: start[0].state,
+        body,
+        environment: env,
+        contacts: contacts(),
+        arms: arms(0.9),
+        contact_time_guess: bottom,
+    }
+}
+
+/// A box thrown at the robots: at contact (0.25 s) it moves at 3.5 m/s
+/// along −y and falls at 2 m/s, spinning at 0.5 rad/s about z.
+fn flying_input() -> PlanningInput {
+    let tau = 0.25;
+    let pc = Vector3::new(0.0, 0.1, 0.9);
+    let vc = Vector3::new(0.0, -3.5, -2.0);
+    let g = Vector3::new(0.0, 0.0, -9.81);
+    PlanningInput {
+        t0: 0.0,
+        object_state: RigidBodyState {
+            position: pc - vc * tau + g * (0.5 * tau * tau),
+            orientation: UnitQuaternion::identity(),
+            linear_velocity: vc - g * tau,
+            angular_velocity: Vector3::new(0.0, 0.0, 0.5),
+        },
+        body: BodyModel::default(),
+        environment: Environment::FreeFlight(FreeFlight::default()),
+        contacts: contacts(),
+        arms: arms(1.0),
+        contact_time_guess: tau,
+    }
+}
+
+fn plan(variant: PlannerVariant, input: &PlanningInput) -> (Plan, PlanDetails) {
+    let mut planner =
+        Planner::new(PlannerConfig::default(), variant).unwrap_or_else(|e| panic!("{e}"));
+    let plan = planner.plan(input).unwrap_or_else(|e| panic!("{e}"));
+    let details = planner
+        .last_details()
+        .cloned()
+        .unwrap_or_else(|| panic!("no details"));
+    println!(
+        "{} {:?}: {} it, {:.1} ms, J = {:.4}, viol {:.1e}; v_n {:?}, peak {:?}, K {:?}",
+        variant.name(),
+        input.environment,
+        plan.stats.iterations,
+        plan.stats.solve_ms,
+        plan.stats.objective,
+        plan.stats.violation,
+        details.contact_normal_speed,
+        details.peak_normal_force,
+        details.stiffness
+    );
+    (plan, details)
+}
+
+fn check_solution(plan: &Plan, details: &PlanDetails, config: &PlannerConfig) {
+    assert!(plan.stats.converged, "{:?}", plan.stats);
+    assert!(plan.stats.violation < 1e-3, "{:?}", plan.stats);
+    assert!(
+        details.friction_ratio.iter().all(|r| *r <= 1.0 + 1e-4),
+        "{details:?}"
+    );
+    assert!(
+        details.workspace_excess.iter().all(|e| *e <= 1e-5),
+        "{details:?}"
+    );
+    // The cone checked again from the plan's own samples and the object's attitude.
+    for arm in &plan.arms {
+        for s in arm.samples.iter().filter(|s| s.mode != ContactMode::Free) {
+            let Some(obj) = plan.object.iter().find(|o| (o.t - s.t).abs() < 1e-12) else {
+                panic!("no object sample at {}", s.t);
+            };
+            let n = obj.state.orientation * arm.contact_normal_body;
+            let fnorm = s.force.dot(&n);
+            let ft = (s.force - n * fnorm).norm();
+            assert!(fnorm >= -1e-6, "{fnorm}");
+            assert!(ft <= config.friction * fnorm + 1e-3, "{ft} vs {fnorm}");
+        }
+        for s in &arm.samples {
+            assert!(s
+                .stiffness
+                .iter()
+                .all(|k| *k > 0.0 && *k <= MAX_STIFFNESS + 1e-6));
+        }
+        let times: Vec<f64> = arm.samples.iter().map(|s| s.t).collect();
+        assert!(times.windows(2).all(|w| w[0] <= w[1]));
+    }
+    // Object at rest at the end.
+    let last = plan.object.last().map(|o| o.state).unwrap_or_default();
+    assert!(last.linear_velocity.norm() < 1e-9);
+    assert!(
+        last.angular_velocity.norm() < 0.1,
+        "{:?}",
+        last.angular_velocity
+    );
+    assert!(details.contact_duration > 0.0);
+}
+
+#[test]
+fn swing_aware_plan_converges_and_meets_the_constraints() {
+    let input = swing_input();
+    let (plan, details) = plan(PlannerVariant::Aware, &input);
+    check_solution(&plan, &details, &PlannerConfig::default());
+    for k in 0..2 {
+        let [soft, stiff] = details.stiffness[k];
+        assert!(soft <= stiff + 1e-6, "{soft} > {stiff}");
+        assert!((2.0 - 1e-9..=MAX_STIFFNESS + 1e-6).contains(&soft));
+        assert!(stiff <= MAX_STIFFNESS + 1e-6);
+    }
+    assert_eq!(plan.arms.len(), 2);
+    assert!((plan.contact_time - input.contact_time_guess).abs() < 1e-12);
+}
+
+#[test]
+fn flying_aware_plan_converges_and_meets_the_constraints() {
+    let input = flying_input();
+    let (plan, details) = plan(PlannerVariant::Aware, &input);
+    check_solution(&plan, &details, &PlannerConfig::default());
+    for k in 0..2 {
+        assert!(details.stiffness[k][0] <= details.stiffness[k][1] + 1e-6);
+    }
+}
+
+#[test]
+fn aware_matches_velocities_and_plans_lower_peaks_than_agnostic() {
+    for input in [swing_input(), flying_input()] {
+        let (aware_plan, aware) = plan(PlannerVariant::Aware, &input);
+        let (agnostic_plan, agnostic) = plan(PlannerVariant::Agnostic, &input);
+        assert!(aware_plan.stats.converged && agnostic_plan.stats.converged);
+        let speed = |d: &PlanDetails| {
+            d.contact_normal_speed
+                .iter()
+                .fold(0.0_f64, |a, v| a.max(v.abs()))
+        };
+        assert!(
+            speed(&aware) < 0.2 * speed(&agnostic),
+            "aware {:?} vs agnostic {:?}",
+            aware.contact_normal_speed,
+            agnostic.contact_normal_speed
+        );
+        let peak = |d: &PlanDetails| {
+            d.peak_normal_force
+                .iter()
+                .zip(&d.impact_peak_force)
+                .fold(0.0_f64, |a, (f, i)| a.max(f.max(*i)))
+        };
+        assert!(peak(&aware) < peak(&agnostic), "{aware:?} vs {agnostic:?}");
+    }
+}
+
+#[test]
+fn warm_replan_after_4_ms_takes_fewer_iterations_than_cold() {
+    for input in [swing_input(), flying_input()] {
+        let mut planner = Planner::new(PlannerConfig::default(), PlannerVariant::Aware)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let first = planner.plan(&input).unwrap_or_else(|e| panic!("{e}"));
+        assert!(first.stats.converged && !first.stats.warm);
+        let predictor = Predictor::new(
+            &input.body,
+            &input.environment,
+            &PredictorSettings::default(),
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        let t1 = input.t0 + 0.004;
+        let state = predictor
+            .predict(input.t0, &input.object_state, &[t1])
+            .unwrap_or_else(|e| panic!("{e}"))[0]
+            .state;
+        let shifted_arms = first
+            .arms
+            .iter()
+            .map(|a| {
+                let s = a.sample_at(t1).unwrap_or_else(|| panic!("no sample"));
+                ArmStart {
+                    position: s.position,
+                    velocity: s.velocity,
+                }
+            })
+            .collect();
+        let next = PlanningInput {
+            t0: t1,
+            object_state: state,
+            arms: shifted_arms,
+            ..input.clone()
+        };
+        let warm = planner.plan(&next).unwrap_or_else(|e| panic!("{e}"));
+        let mut cold_planner = Planner::new(PlannerConfig::default(), PlannerVariant::Aware)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let cold = cold_planner.plan(&next).unwrap_or_else(|e| panic!("{e}"));
+        println!(
+            "warm {} it {:.1} ms, cold {} it {:.1} ms",
+            warm.stats.iterations, warm.stats.solve_ms, cold.stats.iterations, cold.stats.solve_ms
+        );
+        assert!(warm.stats.warm && warm.stats.converged && cold.stats.converged);
+        assert!(warm.stats.iterations < cold.stats.iterations);
+        // Reset makes the next plan cold again.
+        planner.reset();
+        let again = planner.plan(&next).unwrap_or_else(|e| panic!("{e}"));
+        assert!(!again.stats.warm);
+    }
+}
+
+#[test]
+fn bad_input_gives_typed_errors() {
+    let mut planner = Planner::new(PlannerConfig::default(), PlannerVariant::Aware)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let good = flying_input();
+    let mut nan = good.clone();
+    nan.object_state.linear_velocity.x = f64::NAN;
+    assert!(matches!(
+        planner.plan(&nan),
+        Err(PlannerError::NonFiniteInput { .. })
+    ));
+    let mut one_arm = good.clone();
+    one_arm.arms.pop();
+    assert!(matches!(
+        planner.plan(&one_arm),
+        Err(PlannerError::WrongArmCount {
+            what: "arms",
+            got: 1
+        })
+    ));
+    let mut three = good.clone();
+    three.contacts.push(three.contacts[0]);
+    assert!(matches!(
+        planner.plan(&three),
+        Err(PlannerError::WrongArmCount {
+            what: "contacts",
+            got: 3
+        })
+    ));
+    let mut massless = good.clone();
+    massless.body.mass = -1.0;
+    assert!(matches!(
+        planner.plan(&massless),
+        Err(PlannerError::InvalidBody(_))
+    ));
+    let mut soon = good.clone();
+    soon.contact_time_guess = soon.t0 + 0.001;
+    assert!(matches!(
+        planner.plan(&soon),
+        Err(PlannerError::ContactTooSoon { .. })
+    ));
+    let mut zero_normal = good.clone();
+    zero_normal.contacts[1].normal_body = Vector3::zeros();
+    assert!(matches!(
+        planner.plan(&zero_normal),
+        Err(PlannerError::InvalidContact { arm: 1, .. })
+    ));
+    let mut config = PlannerConfig::default();
+    config.desired_mass = 0.0;
+    assert!(matches!(
+        Planner::new(config, PlannerVariant::Aware),
+        Err(PlannerError::InvalidConfig { .. })
+    ));
+}
