@@ -91,10 +91,14 @@ pub struct PlannerConfig {
     /// Effective mass of the impact along the normal (kg): roughly the pad's
     /// effective mass in series with the object's share. Default 1.0.
     pub impact_mass: f64,
+    /// Coefficient of restitution of the pad impact (sets the pad's damping).
+    /// Default 0.5.
+    pub impact_restitution: f64,
     /// The impact peak `F̂ = c v_n` (with `c` from the impact crate's
-    /// critically damped mass-spring-damper) is charged as a force held for
-    /// this long in the `w_F` integral: `J_imp = w_F τ (c v_n)²` (s). Default
-    /// 0.1 (about one contact phase), i.e. 86 per (m/s)² with the defaults.
+    /// mass-spring-damper, ≈ 0.9 kN per m/s with the defaults) is charged as
+    /// a force held for this long in the `w_F` integral:
+    /// `J_imp = w_F τ (c v_n)²` (s). Default 0.1 (about one contact phase),
+    /// i.e. ≈ 80 per (m/s)² with the defaults.
     pub impact_weight_time: f64,
     /// Weight of the tangential relative velocity at contact as a fraction of
     /// the normal one (friction bounds the tangential impulse). Default 0.1.
@@ -138,6 +142,7 @@ impl Default for PlannerConfig {
             w_final_spin: 100.0,
             pad_stiffness: 1e6,
             impact_mass: 1.0,
+            impact_restitution: 0.5,
             impact_weight_time: 0.1,
             tangential_impact_fraction: 0.1,
             agnostic_stiffness: MAX_STIFFNESS,
@@ -181,16 +186,20 @@ impl PlannerConfig {
         self.soft_intervals + self.stiff_intervals
     }
 
-    /// Impact peak force per m/s of normal approach speed: a critically
-    /// damped `impact_mass` on `pad_stiffness` (impact crate's
+    /// Impact peak force per m/s of normal approach speed: `impact_mass` on
+    /// `pad_stiffness` damped for `impact_restitution` (impact crate's
     /// `MassSpringDamper`) (N s/m).
     ///
     /// # Errors
     /// [`PlannerError::InvalidConfig`] if the impact parameters are invalid.
     pub fn impact_peak_per_speed(&self) -> Result<f64, PlannerError> {
         let invalid = |_| bad("pad_stiffness", "invalid impact parameters");
-        let msd = impact::MassSpringDamper::critically_damped(self.impact_mass, self.pad_stiffness)
-            .map_err(invalid)?;
+        let msd = impact::MassSpringDamper::with_restitution(
+            self.impact_mass,
+            self.pad_stiffness,
+            self.impact_restitution,
+        )
+        .map_err(invalid)?;
         Ok(msd.impact(1.0).map_err(invalid)?.max_force)
     }
 
@@ -246,6 +255,9 @@ impl PlannerConfig {
             ("tol", self.tol),
         ] {
             positive(name, v)?;
+        }
+        if !(self.impact_restitution > 0.0 && self.impact_restitution <= 1.0) {
+            return Err(bad("impact_restitution", "must lie in (0, 1]"));
         }
         if self.settle_tolerance >= 1.0 {
             return Err(bad("settle_tolerance", "must be < 1"));
@@ -318,8 +330,8 @@ mod tests {
     fn impact_weight_prices_about_a_kilonewton_per_metre_per_second() {
         let c = PlannerConfig::default();
         let w = c.impact_weight().unwrap_or(0.0);
-        // Critically damped 1 kg on 1e6 N/m: peak ≈ 0.74 kN per m/s.
+        // 1 kg on 1e6 N/m with e = 0.5: about √(k m) = 1 kN per m/s.
         let peak = (w / (c.w_force * c.impact_weight_time)).sqrt();
-        assert!(peak > 500.0 && peak < 1200.0, "{peak}");
+        assert!(peak > 700.0 && peak < 1200.0, "{peak}");
     }
 }

@@ -33,9 +33,10 @@
 //!      α ∈ [α_l, α_u] (K = M_d α² ≤ 5000 N/m), α_soft ≤ α_stiff]
 //! ```
 //! The impact term prices the normal approach speed `v_n` by the impact
-//! crate's pad impact: a critically damped `impact_mass` on `pad_stiffness`
-//! peaks at `c v_n` (≈ 0.74 kN per m/s with the defaults), charged as that
-//! force held for `impact_weight_time` in the `w_F` integral.
+//! crate's pad impact: `impact_mass` on `pad_stiffness` (restitution
+//! `impact_restitution`) peaks at `c v_n` (≈ 0.9 kN per m/s with the
+//! defaults, far above the ~100 N the catch needs), charged as that force
+//! held for `impact_weight_time` in the `w_F` integral.
 //!
 //! # Features
 //! - [`Planner::plan`]: cold the first time, then warm-started from the
@@ -378,7 +379,7 @@ impl Planner {
             solve_ms = stats.solve_ms,
             "plan"
         );
-        self.previous = converged.then(|| Previous {
+        self.previous = converged.then_some(Previous {
             solution,
             t0: prep.t0,
             dt_free: prep.dt_free,

@@ -104,7 +104,7 @@ pub(crate) fn assemble(
         final_speed: [0.0; 2],
     };
     let centres = ctx.config.workspace_centres();
-    for k in 0..2 {
+    for (k, centre) in centres.iter().enumerate() {
         let k_soft = stiffness(ctx, &sym, k, 0);
         let k_stiff = stiffness(ctx, &sym, k, 1);
         details.stiffness[k] = [k_soft, k_stiff];
@@ -119,7 +119,7 @@ pub(crate) fn assemble(
             ctx.config.agnostic_stiffness
         };
         let mut note_workspace = |p: &Vector3<f64>| {
-            let e = (p - centres[k]).norm() - ctx.config.workspace_radius;
+            let e = (p - centre).norm() - ctx.config.workspace_radius;
             details.workspace_excess[k] = details.workspace_excess[k].max(e);
         };
         for n in 0..=l.nf {
