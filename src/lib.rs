@@ -12,6 +12,9 @@ pub use hybrid_to;
 pub use iiwa_driver;
 pub use impact;
 
+pub mod commands;
 pub mod mmto_reference;
 pub mod plan;
 pub mod planner;
+pub mod scenario;
+pub mod world;
