@@ -15,5 +15,6 @@ pub use impact;
 pub mod commands;
 pub mod mmto_reference;
 pub mod plan;
+pub mod planner;
 pub mod scenario;
 pub mod world;
