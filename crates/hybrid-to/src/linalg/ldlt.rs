@@ -164,60 +164,81 @@ impl SimplicialLdlt {
     }
 
     /// The numeric up-looking factorisation; stops at the first zero pivot.
+    ///
+    /// The arrays are borrowed as separate slices so that the compiler can
+    /// keep their pointers in registers across the scatter loops.
     fn numeric(&mut self) -> Inertia {
         let n = self.n;
         let mut inertia = Inertia::default();
-        self.next_in_column.copy_from_slice(&self.l_colptr[..n]);
-        self.y_used.iter_mut().for_each(|u| *u = false);
-        self.y_values.iter_mut().for_each(|v| *v = 0.0);
+        let a_colptr = &self.a_colptr[..];
+        let a_rowidx = &self.a_rowidx[..];
+        let a_values = &self.a_values[..];
+        let etree = &self.etree[..];
+        let l_colptr = &self.l_colptr[..];
+        let l_rowidx = &mut self.l_rowidx[..];
+        let l_values = &mut self.l_values[..];
+        let d = &mut self.d[..];
+        let d_inv = &mut self.d_inv[..];
+        let y = &mut self.y_values[..];
+        let used = &mut self.y_used[..];
+        let pattern = &mut self.y_index[..];
+        let stack = &mut self.elimination_buffer[..];
+        let next_slot = &mut self.next_in_column[..];
+        next_slot.copy_from_slice(&l_colptr[..n]);
+        used.iter_mut().for_each(|u| *u = false);
+        y.iter_mut().for_each(|v| *v = 0.0);
         for k in 0..n {
+            // Scatter column k of A into y and find the row pattern of L.
             let mut count_y = 0;
-            self.d[k] = 0.0;
-            for p in self.a_colptr[k]..self.a_colptr[k + 1] {
-                let b = self.a_rowidx[p];
+            let mut dk = 0.0;
+            for (&b, &v) in a_rowidx[a_colptr[k]..a_colptr[k + 1]]
+                .iter()
+                .zip(&a_values[a_colptr[k]..a_colptr[k + 1]])
+            {
                 if b == k {
-                    self.d[k] += self.a_values[p];
+                    dk += v;
                     continue;
                 }
-                self.y_values[b] += self.a_values[p];
-                if self.y_used[b] {
+                y[b] += v;
+                if used[b] {
                     continue;
                 }
-                self.y_used[b] = true;
-                self.elimination_buffer[0] = b;
+                used[b] = true;
+                stack[0] = b;
                 let mut count_e = 1;
-                let mut next = self.etree[b];
+                let mut next = etree[b];
                 while next != NONE && next < k {
-                    if self.y_used[next] {
+                    if used[next] {
                         break;
                     }
-                    self.y_used[next] = true;
-                    self.elimination_buffer[count_e] = next;
+                    used[next] = true;
+                    stack[count_e] = next;
                     count_e += 1;
-                    next = self.etree[next];
+                    next = etree[next];
                 }
                 while count_e > 0 {
                     count_e -= 1;
-                    self.y_index[count_y] = self.elimination_buffer[count_e];
+                    pattern[count_y] = stack[count_e];
                     count_y += 1;
                 }
             }
-            for i in (0..count_y).rev() {
-                let c = self.y_index[i];
-                let slot = self.next_in_column[c];
-                let y_c = self.y_values[c];
-                for j in self.l_colptr[c]..slot {
-                    self.y_values[self.l_rowidx[j]] -= self.l_values[j] * y_c;
+            // Sparse triangular solve for row k of L.
+            for &c in pattern[..count_y].iter().rev() {
+                let start = l_colptr[c];
+                let slot = next_slot[c];
+                let y_c = y[c];
+                y[c] = 0.0;
+                used[c] = false;
+                for (&r, &l) in l_rowidx[start..slot].iter().zip(&l_values[start..slot]) {
+                    y[r] -= l * y_c;
                 }
-                self.l_rowidx[slot] = k;
-                let l = y_c * self.d_inv[c];
-                self.l_values[slot] = l;
-                self.d[k] -= y_c * l;
-                self.next_in_column[c] += 1;
-                self.y_values[c] = 0.0;
-                self.y_used[c] = false;
+                let l = y_c * d_inv[c];
+                l_rowidx[slot] = k;
+                l_values[slot] = l;
+                dk -= y_c * l;
+                next_slot[c] = slot + 1;
             }
-            let dk = self.d[k];
+            d[k] = dk;
             let threshold = self.zero_pivot_tolerance * self.row_max[self.perm[k]];
             if dk.abs() <= threshold || dk == 0.0 || !dk.is_finite() {
                 inertia.zero += 1;
@@ -229,7 +250,7 @@ impl SimplicialLdlt {
             } else {
                 inertia.negative += 1;
             }
-            self.d_inv[k] = 1.0 / dk;
+            d_inv[k] = 1.0 / dk;
         }
         inertia
     }

@@ -15,24 +15,30 @@
 //! solve.
 //!
 //! The shipped backend, [`SimplicialLdlt`], is a simplicial up-looking
-//! `L D Lᵀ` with 1×1 pivots (the QDLDL algorithm) on a fill-reducing order:
-//! faer's approximate minimum degree (AMD) followed by a *block-respecting*
-//! post-pass that eliminates every "primal" node before the "dual" nodes it
-//! couples to (see [`ordering`]). Why this design:
+//! `L D Lᵀ` with 1×1 pivots (the QDLDL algorithm) on a fill-reducing order
+//! (faer's approximate minimum degree, AMD). Why this design:
 //! - Sylvester's law of inertia makes the signs of `D` the exact inertia of
 //!   `K` whenever the factorisation exists, so the inertia correction of the
 //!   IPM reads it directly from `D`, as Ipopt does with MA27/MUMPS;
-//! - the KKT matrices of the trajectory problems are banded or
-//!   block-banded, where a simplicial factor with an AMD order is
-//!   within a small factor of a supernodal one and far simpler;
+//! - the IPM adds a static regularisation (`+ε` on the primal, `−ε` on the
+//!   dual diagonal, `ε = 1e-8`) and removes its effect by iterative
+//!   refinement; the regularised matrix is quasi-definite whenever the
+//!   Hessian block is positive definite, so *any* symmetric order admits
+//!   1×1 pivots and plain AMD can be used on the whole matrix;
 //! - the symbolic work (ordering, elimination tree, column counts, the map
 //!   from input entries to factor slots) is done once, and re-factorisations
 //!   allocate nothing.
 //!
+//! A block-respecting order ([`ordering::block_respecting_order`], every
+//! dual node after its primal neighbours) is available for matrices without
+//! that regularisation; it is safe without it but fills far more (on the
+//! reference MMTO's 783×783 KKT matrix it made the factorisation dense
+//! enough to take 95 % of the solve time).
+//!
 //! Limitation: without dynamic (Bunch-Kaufman) pivoting a zero pivot stops
 //! the factorisation; it is reported as a singular matrix (`zero > 0`), and
-//! the IPM then regularises (`δ_w`, `δ_c`) or re-analyses with the offending
-//! primal node moved after its dual neighbours ([`SimplicialLdlt::defer`]).
+//! the caller regularises or re-analyses with the offending primal node
+//! moved after its dual neighbours ([`SimplicialLdlt::defer`]).
 
 // Index loops over several parallel arrays are the clearest form of
 // the numerical kernels here.

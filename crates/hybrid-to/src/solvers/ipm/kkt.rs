@@ -25,8 +25,13 @@ const KAPPA_W_PLUS: f64 = 8.0;
 const KAPPA_W_PLUS_BAR: f64 = 100.0;
 const DELTA_C_BASE: f64 = 1e-8;
 const DELTA_C_EXPONENT: f64 = 0.25;
-/// Re-analyses allowed per factorisation to defer zero-diagonal nodes.
-const MAX_DEFERRALS: usize = 8;
+/// Static regularisation `+ε` on the primal and `−ε` on the dual diagonal.
+/// It makes the matrix quasi-definite whenever `W + Σ` is positive
+/// definite, so that every symmetric order has 1×1 pivots and plain AMD
+/// (hence little fill) can be used with static pivoting; iterative
+/// refinement against the unregularised matrix removes its effect on the
+/// solution.
+const STATIC_REGULARISATION: f64 = 1e-8;
 
 /// The outcome of a regularised factorisation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -104,9 +109,9 @@ impl Kkt {
         }
         let pattern = SymmetricPattern { dim, rows, cols };
         let mut factor = SimplicialLdlt::new();
-        let mut classes = vec![NodeClass::Primal; dim];
-        classes[nw..].iter_mut().for_each(|c| *c = NodeClass::Dual);
-        factor.set_node_classes(classes);
+        // All nodes primal: plain AMD, which the static regularisation
+        // makes safe (see `STATIC_REGULARISATION`).
+        factor.set_node_classes(vec![NodeClass::Primal; dim]);
         factor.analyse(&pattern)?;
         let nnz = pattern.nnz();
         Ok(Self {
@@ -130,7 +135,8 @@ impl Kkt {
         self.nw + self.m
     }
 
-    /// Forgets the regularisation history (new solve).
+    /// Forgets the regularisation history (new solve), so that repeated
+    /// solves of one problem take the same path.
     pub fn reset(&mut self) {
         self.delta_w_last = 0.0;
     }
@@ -149,10 +155,10 @@ impl Kkt {
     ) {
         self.values.iter_mut().for_each(|v| *v = 0.0);
         for (i, s) in sigma.iter().enumerate().take(self.nw) {
-            self.values[i] = s + delta_w;
+            self.values[i] = s + delta_w + STATIC_REGULARISATION;
         }
         for r in 0..self.m {
-            self.values[self.nw + r] = -delta_c;
+            self.values[self.nw + r] = -delta_c - STATIC_REGULARISATION;
         }
         if hess_factor != 0.0 {
             for (&slot, &h) in self.hess_slot.iter().zip(hess) {
@@ -171,23 +177,9 @@ impl Kkt {
         }
     }
 
-    /// Factorises once; on a zero pivot at a primal node, defers that node
-    /// and re-analyses (a structural fix, kept for later iterations).
+    /// Factorises the assembled matrix once.
     fn factor_once(&mut self) -> Result<Inertia, LinSolveError> {
-        let mut inertia = self.factor.factor(&self.values)?;
-        let mut deferrals = 0;
-        while inertia.zero > 0 && deferrals < MAX_DEFERRALS {
-            let Some(node) = self.factor.zero_pivot_node() else {
-                break;
-            };
-            if node >= self.nw || !self.factor.defer(node) {
-                break;
-            }
-            self.factor.analyse(&self.pattern)?;
-            inertia = self.factor.factor(&self.values)?;
-            deferrals += 1;
-        }
-        Ok(inertia)
+        self.factor.factor(&self.values)
     }
 
     /// Factorises without regularisation (least-squares multipliers).
@@ -290,7 +282,8 @@ impl Kkt {
     }
 
     /// Solves `K sol = rhs` in place with up to `max_refinement` steps of
-    /// iterative refinement against the assembled (regularised) matrix.
+    /// iterative refinement against the assembled matrix without the static
+    /// regularisation (the inertia-correction terms `δ_w`, `δ_c` stay).
     pub fn solve(&mut self, rhs: &mut [f64], max_refinement: usize) -> Result<(), LinSolveError> {
         self.rhs_copy.copy_from_slice(rhs);
         self.factor.solve_in_place(rhs)?;
@@ -299,8 +292,13 @@ impl Kkt {
             self.pattern
                 .symmetric_matvec(&self.values, rhs, &mut self.residual);
             let mut worst = 0.0f64;
-            for (r, b) in self.residual.iter_mut().zip(&self.rhs_copy) {
-                *r = b - *r;
+            for (i, (r, b)) in self.residual.iter_mut().zip(&self.rhs_copy).enumerate() {
+                let static_part = if i < self.nw {
+                    STATIC_REGULARISATION
+                } else {
+                    -STATIC_REGULARISATION
+                };
+                *r = b - (*r - static_part * rhs[i]);
                 worst = worst.max(r.abs());
             }
             if worst <= 1e-14 * scale {
