@@ -48,16 +48,21 @@
 //! is the length of a decoupled compression, so `N` is about the number of
 //! steps per compression.
 //!
-//! *Slipping*: `a` is algebraic, `a = μηy â`. Its direction obeys
-//! `dδ/dθ = −k sin δ` with `δ` the angle between `â` and `v_t` and
-//! `k = |v_t|/(2η|a|)`, which is stiff when the deformation is small and the
-//! sliding fast (`k h ≫ 1`; explicit integration explodes there). Each
-//! Runge–Kutta stage therefore takes `â` from the closed-form solution
+//! *Slipping*: `a` is algebraic, `a = μηy d̂`. Its direction obeys
+//! `dd̂/dθ = (I − d̂d̂ᵀ) v_t / (2η|a|)`, i.e. `dδ/dθ = −k sin δ − ψ'` for
+//! the angle `δ` between `d̂` and `v_t` (direction `ψ`), with relaxation rate
+//! `k = |v_t|/(2η|a|)`. Where `k h ≤ 2` (at the step start) `d̂` is a
+//! fifth Runge–Kutta state (renormalised at each stage), so the step stays
+//! fourth order while the slip direction turns. Where `k h > 2` the equation
+//! is stiff (small deformation, fast sliding; explicit integration explodes),
+//! and each stage takes `d̂` from the closed-form relaxation
 //! `δ = 2 atan(tan(δ₀/2) e^{−x}) − Δψ (1 − e^{−x})/x`, `x = ∫k dθ`
 //! (trapezoid), `Δψ` the turn of `v_t` since the step start, which is exact
 //! without turning and for small `δ` under uniform turning, and tends to the
 //! frozen direction (`k → 0`) and the quasi-steady lag `δ = −ψ'/k`
 //! (`k → ∞`); `Λ_z`, `y`, `Λ_t` advance by the same Runge–Kutta step.
+//! The stiff steps occur only near the ends of the impact (`y → 0`) and for
+//! very fast sliding, where the lag `ψ'/k` itself is small.
 //!
 //! *Switches* (stick↔slip, compression→restitution, end of impact) are
 //! located to round-off: when a step crosses an event function, the crossing
@@ -65,10 +70,10 @@
 //! one-step map and the integration restarts there in the new regime.
 //!
 //! Accuracy: halving `h` changes the impulse by ~1e-8 relative at the default
-//! `N = 32` for sticking and planar slipping impacts (fourth order). Where the
-//! slip direction turns, the scheme is only first order: over 1463 random 3D
-//! collisions the change was 5e-7 (median) and 1.7e-3 (worst), above 1e-4 in
-//! 6 % of them; see the `convergence` integration test.
+//! `N = 32` for sticking and planar slipping impacts (fourth order). Over 5000
+//! random 3D collisions (turning slip directions included) the change was
+//! 5e-9 (median), 5.8e-7 (99th percentile) and 4.9e-6 (worst), with a median
+//! observed order of 3.5; see the `convergence` integration test.
 
 use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
@@ -84,8 +89,8 @@ use crate::outcome::{ImpactOutcome, ImpactPhase, ImpactTrace, ModelKind, SlipMod
 pub struct CompliantSettings {
     /// Runge–Kutta steps per quarter period of the fastest virtual spring
     /// (≈ steps per compression phase). ≥ 4. Default 32, at which halving the
-    /// step changes the impulse by ~1e-8 relative when the slip direction
-    /// does not turn, and by up to ~2e-3 (first order) when it does.
+    /// step changes the impulse by ~1e-8 relative (median over random 3D
+    /// impacts; worst seen 4.9e-6).
     pub steps_per_quarter_period: usize,
     /// Upper bound on the number of steps (including event sub-steps) before
     /// [`ImpactError::StepLimit`]. Default 100 000.
@@ -162,10 +167,26 @@ impl State {
             lambda: self.lambda + d.lambda * h,
             y: self.y + d.y * h,
             a: self.a + d.a * h,
-            dir: self.dir,
+            dir: self.dir + d.dir * h,
         }
     }
 }
+
+/// How one step advances the slip direction.
+#[derive(Debug, Clone, Copy)]
+enum DirectionScheme {
+    /// Not slipping (or frictionless): the direction is not a state.
+    Frozen,
+    /// Slipping with `k h ≤` [`EXPLICIT_RELAXATION_LIMIT`]: the direction is a
+    /// Runge–Kutta state, `dd̂/dθ = (I − d̂d̂ᵀ) v_t / (2η|a|)`.
+    Explicit,
+    /// Slipping with a stiff direction: closed-form relaxation from the step start.
+    Relaxed(SlipStart),
+}
+
+/// Largest `k h` (relaxation rate times step) at which the slip direction is
+/// integrated explicitly; stiffer steps use the closed-form relaxation.
+const EXPLICIT_RELAXATION_LIMIT: f64 = 2.0;
 
 /// Slip-direction data at the start of a step (see `relaxed_direction`).
 #[derive(Debug, Clone, Copy, Default)]
@@ -217,56 +238,84 @@ impl Problem {
         self.v0 + self.k * s.lambda
     }
 
-    fn derivative(&self, s: &State, regime: Regime) -> State {
+    fn derivative(&self, s: &State, regime: Regime, scheme: &DirectionScheme) -> State {
         let v = self.velocity(s);
+        let vt = Vector2::new(v.x, v.y);
         let eta = self.eta(regime.phase);
-        let a_dot = match regime.mode {
+        let (a_dot, dir_dot) = match (regime.mode, scheme) {
             // Sticking: the springs absorb the whole tangential velocity.
-            SlipMode::Stick => Vector2::new(v.x, v.y) / (2.0 * eta),
-            // Slipping: `a` is algebraic (see `rk4`); its rate is not used.
-            SlipMode::Slip => Vector2::zeros(),
+            (SlipMode::Stick, _) => (vt / (2.0 * eta), Vector2::zeros()),
+            // Slipping, non-stiff: the deformation turns with the across-cone
+            // part of the tangential velocity; `a` itself is algebraic.
+            (SlipMode::Slip, DirectionScheme::Explicit) => {
+                let radius = self.cone_radius(s.y, regime.phase);
+                let d = s.dir.try_normalize(1e-300).unwrap_or(s.dir);
+                let across = vt - d * d.dot(&vt);
+                let rate = if radius > 0.0 {
+                    across / (2.0 * eta * radius)
+                } else {
+                    Vector2::zeros()
+                };
+                (Vector2::zeros(), rate)
+            }
+            // Slipping, stiff: `a` is algebraic (see `rk4`).
+            (SlipMode::Slip, _) => (Vector2::zeros(), Vector2::zeros()),
         };
         let lt_dot = -s.a / eta;
         State {
             lambda: Vector3::new(lt_dot.x, lt_dot.y, s.y),
             y: -0.5 * v.z,
             a: a_dot,
-            dir: s.dir,
+            dir: dir_dot,
         }
     }
 
-    fn rk4(&self, s: &State, regime: Regime, h: f64) -> State {
-        let slip = regime.mode == SlipMode::Slip && self.mu > 0.0;
-        let start = if slip {
-            self.slip_start(s, regime.phase)
+    /// The direction scheme of a step of length `h` from `s`.
+    fn scheme(&self, s: &State, regime: Regime, h: f64) -> DirectionScheme {
+        if regime.mode != SlipMode::Slip || self.mu <= 0.0 {
+            return DirectionScheme::Frozen;
+        }
+        let start = self.slip_start(s, regime.phase);
+        if start.k0 * h <= EXPLICIT_RELAXATION_LIMIT {
+            DirectionScheme::Explicit
         } else {
-            SlipStart::default()
-        };
-        // While slipping, `a` lies on the cone with its direction relaxed
-        // from the step start (see `relaxed_direction`).
-        let stage = |t: f64, d: &State| {
-            let mut st = s.axpy(t, d);
-            if slip {
-                st.dir = self.relaxed_direction(&start, &st, t, regime.phase);
+            DirectionScheme::Relaxed(start)
+        }
+    }
+
+    /// One classical Runge–Kutta step of length `h` with the direction scheme
+    /// chosen for the full step (so that event location sees a smooth map).
+    fn rk4(&self, s: &State, regime: Regime, scheme: &DirectionScheme, h: f64) -> State {
+        // While slipping, `a` lies on the cone with the stage's direction.
+        let on_cone = |st: &mut State, t: f64| match scheme {
+            DirectionScheme::Frozen => {}
+            DirectionScheme::Explicit => {
+                st.dir = st.dir.try_normalize(1e-300).unwrap_or(s.dir);
                 st.a = st.dir * self.cone_radius(st.y, regime.phase);
             }
+            DirectionScheme::Relaxed(start) => {
+                st.dir = self.relaxed_direction(start, st, t, regime.phase);
+                st.a = st.dir * self.cone_radius(st.y, regime.phase);
+            }
+        };
+        let stage = |t: f64, d: &State| {
+            let mut st = s.axpy(t, d);
+            on_cone(&mut st, t);
             st
         };
-        let k1 = self.derivative(s, regime);
-        let k2 = self.derivative(&stage(0.5 * h, &k1), regime);
-        let k3 = self.derivative(&stage(0.5 * h, &k2), regime);
-        let k4 = self.derivative(&stage(h, &k3), regime);
+        let k1 = self.derivative(s, regime, scheme);
+        let k2 = self.derivative(&stage(0.5 * h, &k1), regime, scheme);
+        let k3 = self.derivative(&stage(0.5 * h, &k2), regime, scheme);
+        let k4 = self.derivative(&stage(h, &k3), regime, scheme);
         let mut out = State {
             lambda: s.lambda
                 + (k1.lambda + k2.lambda * 2.0 + k3.lambda * 2.0 + k4.lambda) * (h / 6.0),
             y: s.y + (k1.y + 2.0 * k2.y + 2.0 * k3.y + k4.y) * (h / 6.0),
             a: s.a + (k1.a + k2.a * 2.0 + k3.a * 2.0 + k4.a) * (h / 6.0),
-            dir: s.dir,
+            dir: s.dir + (k1.dir + k2.dir * 2.0 + k3.dir * 2.0 + k4.dir) * (h / 6.0),
         };
-        if slip {
-            out.dir = self.relaxed_direction(&start, &out, h, regime.phase);
-            out.a = out.dir * self.cone_radius(out.y, regime.phase);
-        } else if regime.mode == SlipMode::Slip {
+        on_cone(&mut out, h);
+        if regime.mode == SlipMode::Slip && self.mu <= 0.0 {
             out.a = Vector2::zeros();
         }
         out
@@ -421,6 +470,7 @@ impl Problem {
     /// Finds `τ ∈ (0, h]` with `g(rk4(s, τ)) = 0` given `g(s) > 0 ≥ g(rk4(s, h))`
     /// by the Illinois method.
     fn locate(&self, s: &State, regime: Regime, event: Event, h: f64, g0: f64, g1: f64) -> f64 {
+        let scheme = self.scheme(s, regime, h);
         let (mut lo, mut hi) = (0.0_f64, h);
         let (mut glo, mut ghi) = (g0, g1);
         let mut side = 0_i8;
@@ -435,7 +485,7 @@ impl Problem {
             if !(t > lo && t < hi) {
                 t = 0.5 * (lo + hi);
             }
-            let g = self.event_value(event, &self.rk4(s, regime, t), regime.phase);
+            let g = self.event_value(event, &self.rk4(s, regime, &scheme, t), regime.phase);
             if g > 0.0 {
                 lo = t;
                 glo = g;
@@ -538,7 +588,8 @@ fn integrate(
     let mut zero_length_switches = 0_u32;
 
     for _ in 0..settings.max_steps {
-        let trial = p.rk4(&s, regime, h);
+        let scheme = p.scheme(&s, regime, h);
+        let trial = p.rk4(&s, regime, &scheme, h);
         // Earliest event crossed within this step, if any.
         let mut earliest: Option<(f64, Event)> = None;
         for event in p.active_events(regime).into_iter().flatten() {
@@ -567,7 +618,7 @@ fn integrate(
             continue;
         };
         if tau > 0.0 {
-            s = p.rk4(&s, regime, tau);
+            s = p.rk4(&s, regime, &scheme, tau);
             zero_length_switches = 0;
         } else {
             zero_length_switches += 1;

@@ -6,6 +6,8 @@ use common::*;
 use impact::prelude::*;
 use impact::{analysis, ImpulseAnalysisSetup};
 use proptest::prelude::*;
+use proptest::strategy::ValueTree;
+use proptest::test_runner::TestRunner;
 
 fn with_steps(n: usize) -> ImpactModel {
     ImpactModel::Compliant(
@@ -16,9 +18,15 @@ fn with_steps(n: usize) -> ImpactModel {
 }
 
 fn relative_change(kin: &CollisionKinematics, mat: &ContactMaterial, n: usize) -> f64 {
-    let coarse = with_steps(n).solve(kin, mat).expect("coarse");
-    let fine = with_steps(2 * n).solve(kin, mat).expect("fine");
-    (coarse.impulse - fine.impulse).norm() / fine.impulse.norm()
+    try_relative_change(kin, mat, n).expect("both resolutions solve")
+}
+
+/// The relative change of the impulse from `n` to `2n` steps, `None` when a
+/// solve fails (e.g. a frictional jam hitting the step limit).
+fn try_relative_change(kin: &CollisionKinematics, mat: &ContactMaterial, n: usize) -> Option<f64> {
+    let coarse = with_steps(n).solve(kin, mat).ok()?;
+    let fine = with_steps(2 * n).solve(kin, mat).ok()?;
+    Some((coarse.impulse - fine.impulse).norm() / fine.impulse.norm())
 }
 
 proptest! {
@@ -26,10 +34,10 @@ proptest! {
     fn halving_the_default_step_converges(kin in approaching_collision(), mat in material()) {
         let default_n = CompliantSettings::default().steps_per_quarter_period;
         let change = relative_change(&kin, &mat, default_n);
-        // Sticking and non-turning slip converge at fourth order (≈1e-9);
-        // slipping with a turning slip direction at first order, measured
-        // ≤ 1.7e-3 at the default step over 1463 random 3D collisions.
-        prop_assert!(change < 5e-3, "relative change {change:e}");
+        // The criterion: < 1e-4 at default settings. Measured over
+        // 5000 random 3D collisions (turning slip included): median 5e-9,
+        // worst 4.9e-6.
+        prop_assert!(change < 1e-4, "relative change {change:e}");
     }
 
     #[test]
@@ -77,4 +85,37 @@ fn fig8_cases_converge_at_fourth_order() {
         }
     }
     let _ = analysis::inclination_sweep(&setup).unwrap();
+}
+
+/// Random 3D collisions (slip directions that turn included), drawn from a
+/// fixed seed: every one meets the 1e-4 criterion at the default step, and the
+/// error shrinks at the rate of a (nearly) fourth-order scheme where it is
+/// above round-off.
+#[test]
+fn random_3d_impacts_converge_at_high_order() {
+    let mut runner = TestRunner::deterministic();
+    let cases = (approaching_collision(), material());
+    let mut orders = Vec::new();
+    let mut worst: f64 = 0.0;
+    for _ in 0..300 {
+        let Ok(tree) = cases.new_tree(&mut runner) else {
+            continue;
+        };
+        let (kin, mat) = tree.current();
+        let (Some(c32), Some(c64)) = (
+            try_relative_change(&kin, &mat, 32),
+            try_relative_change(&kin, &mat, 64),
+        ) else {
+            continue;
+        };
+        worst = worst.max(c32);
+        if c32 > 1e-8 && c64 > 0.0 {
+            orders.push((c32 / c64).log2());
+        }
+    }
+    assert!(worst < 1e-4, "worst relative change {worst:e}");
+    assert!(orders.len() > 20, "too few cases above round-off");
+    orders.sort_by(f64::total_cmp);
+    let median = orders[orders.len() / 2];
+    assert!(median > 3.0, "median observed order {median}");
 }
