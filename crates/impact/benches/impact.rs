@@ -1,5 +1,8 @@
 //! Benchmarks: one compliant impact at default accuracy, and the full Fig. 8
-//! sweep (10 inclinations + 14 locations).
+//! sweep (10 inclinations + 14 locations). Each is timed twice: wall time
+//! (criterion's default) and, under `…/cpu`, this thread's CPU time.
+
+mod cpu_clock;
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -32,12 +35,14 @@ fn compliant_impact(c: &mut Criterion) {
                 ImpactModel::Compliant(CompliantSettings::default().with_trace(false)),
             ),
         ] {
-            group.bench_function(format!("{name}/{label}"), |b| {
-                b.iter(|| {
-                    model
-                        .solve(black_box(&kin), black_box(&material))
-                        .expect("solve")
-                })
+            let solve = || {
+                model
+                    .solve(black_box(&kin), black_box(&material))
+                    .expect("solve")
+            };
+            group.bench_function(format!("{name}/{label}"), |b| b.iter(solve));
+            group.bench_function(format!("{name}/{label}/cpu"), |b| {
+                b.iter_custom(|iters| cpu_clock::thread_cpu_time(iters, solve))
             });
         }
     }
@@ -51,8 +56,10 @@ fn fig8_sweep(c: &mut Criterion) {
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(3))
         .sample_size(20);
-    group.bench_function("full_sweep", |b| {
-        b.iter(|| run_impulse_analysis(black_box(&setup)).expect("sweep"))
+    let sweep = || run_impulse_analysis(black_box(&setup)).expect("sweep");
+    group.bench_function("full_sweep", |b| b.iter(sweep));
+    group.bench_function("full_sweep/cpu", |b| {
+        b.iter_custom(|iters| cpu_clock::thread_cpu_time(iters, sweep))
     });
     group.finish();
 }

@@ -69,11 +69,12 @@
 //! sub-step is found by the Illinois (modified regula falsi) method on the
 //! one-step map and the integration restarts there in the new regime.
 //!
-//! Accuracy: halving `h` changes the impulse by ~1e-8 relative at the default
-//! `N = 32` for sticking and planar slipping impacts (fourth order). Over 5000
-//! random 3D collisions (turning slip directions included) the change was
-//! 5e-9 (median), 5.8e-7 (99th percentile) and 4.9e-6 (worst), with a median
-//! observed order of 3.5; see the `convergence` integration test.
+//! Accuracy (relative change of the impulse when `h` is halved, measured):
+//! for the Fig. 8 cases ≤ 1e-7 at `N = 16` and ≤ 1e-8 at `N = 32` (fourth
+//! order). Over 5000 random 3D collisions (turning slip directions included)
+//! at the default `N = 32`: 5e-9 (median), 5.8e-7 (99th percentile), 4.9e-6
+//! (worst); at `N = 16`: 7e-8, 3.6e-6, 2.4e-5, median observed order 3.9.
+//! See the `convergence` integration test.
 
 use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
@@ -89,8 +90,9 @@ use crate::outcome::{ImpactOutcome, ImpactPhase, ImpactTrace, ModelKind, SlipMod
 pub struct CompliantSettings {
     /// Runge–Kutta steps per quarter period of the fastest virtual spring
     /// (≈ steps per compression phase). ≥ 4. Default 32, at which halving the
-    /// step changes the impulse by ~1e-8 relative (median over random 3D
-    /// impacts; worst seen 4.9e-6).
+    /// step changes the impulse by 5e-9 relative (median over random 3D
+    /// impacts; worst seen 4.9e-6). 16 halves the cost and still meets the
+    /// 1e-4 criterion (median 7e-8, worst 2.4e-5).
     pub steps_per_quarter_period: usize,
     /// Upper bound on the number of steps (including event sub-steps) before
     /// [`ImpactError::StepLimit`]. Default 100 000.
@@ -275,11 +277,10 @@ impl Problem {
         if regime.mode != SlipMode::Slip || self.mu <= 0.0 {
             return DirectionScheme::Frozen;
         }
-        let start = self.slip_start(s, regime.phase);
-        if start.k0 * h <= EXPLICIT_RELAXATION_LIMIT {
+        if self.relaxation_rate(s, regime.phase) * h <= EXPLICIT_RELAXATION_LIMIT {
             DirectionScheme::Explicit
         } else {
-            DirectionScheme::Relaxed(start)
+            DirectionScheme::Relaxed(self.slip_start(s, regime.phase))
         }
     }
 

@@ -35,8 +35,8 @@ proptest! {
         let default_n = CompliantSettings::default().steps_per_quarter_period;
         let change = relative_change(&kin, &mat, default_n);
         // The criterion: < 1e-4 at default settings. Measured over
-        // 5000 random 3D collisions (turning slip included): median 5e-9,
-        // worst 4.9e-6.
+        // 5000 random 3D collisions (turning slip included) at the default
+        // N = 32: median 5e-9, worst 4.9e-6.
         prop_assert!(change < 1e-4, "relative change {change:e}");
     }
 
@@ -90,7 +90,7 @@ fn fig8_cases_converge_at_fourth_order() {
 /// Random 3D collisions (slip directions that turn included), drawn from a
 /// fixed seed: every one meets the 1e-4 criterion at the default step, and the
 /// error shrinks at the rate of a (nearly) fourth-order scheme where it is
-/// above round-off.
+/// above round-off (measured median order 3.5 from N = 32 to 64 over 5000).
 #[test]
 fn random_3d_impacts_converge_at_high_order() {
     let mut runner = TestRunner::deterministic();
@@ -102,15 +102,16 @@ fn random_3d_impacts_converge_at_high_order() {
             continue;
         };
         let (kin, mat) = tree.current();
-        let (Some(c32), Some(c64)) = (
-            try_relative_change(&kin, &mat, 32),
-            try_relative_change(&kin, &mat, 64),
+        let n = CompliantSettings::default().steps_per_quarter_period;
+        let (Some(coarse), Some(fine)) = (
+            try_relative_change(&kin, &mat, n),
+            try_relative_change(&kin, &mat, 2 * n),
         ) else {
             continue;
         };
-        worst = worst.max(c32);
-        if c32 > 1e-8 && c64 > 0.0 {
-            orders.push((c32 / c64).log2());
+        worst = worst.max(coarse);
+        if coarse > 1e-8 && fine > 0.0 {
+            orders.push((coarse / fine).log2());
         }
     }
     assert!(worst < 1e-4, "worst relative change {worst:e}");
