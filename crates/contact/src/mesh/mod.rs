@@ -22,6 +22,27 @@ use serde::{Deserialize, Serialize};
 /// rejected as degenerate.
 pub const DEGENERATE_AREA_FRACTION: f64 = 1e-12;
 
+/// Largest total length of the per-triangle smoothing candidate lists (entries of 4
+/// bytes, so at most 32 MiB); beyond it the smoothed normal queries the BVH instead.
+pub const SMOOTHING_CANDIDATE_BUDGET: usize = 8 << 20;
+
+/// Compressed per-triangle index lists: the faces of triangle `t` are
+/// `faces[offsets[t]..offsets[t + 1]]`.
+#[derive(Debug, Clone)]
+struct CandidateLists {
+    offsets: Vec<usize>,
+    faces: Vec<u32>,
+}
+
+impl CandidateLists {
+    fn of(&self, triangle: usize) -> &[u32] {
+        match (self.offsets.get(triangle), self.offsets.get(triangle + 1)) {
+            (Some(&start), Some(&end)) => self.faces.get(start..end).unwrap_or(&[]),
+            _ => &[],
+        }
+    }
+}
+
 /// How a mesh is built.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[non_exhaustive]
@@ -91,6 +112,10 @@ pub struct TriangleMesh {
     face_normals: Vec<Vector3<f64>>,
     /// Centroid and circumscribing radius of each triangle (smoothing pre-filter).
     bounding_spheres: Vec<(Point3<f64>, f64)>,
+    /// For each triangle, every face that can lie within the smoothing band of one of
+    /// its points (`None` when the lists would exceed [`SMOOTHING_CANDIDATE_BUDGET`]; the
+    /// smoothed normal then queries the BVH).
+    smoothing_candidates: Option<CandidateLists>,
     trimesh: TriMesh,
     diagonal: f64,
     smoothing_radius: f64,
@@ -179,7 +204,7 @@ impl TriangleMesh {
                 (b - a).cross(&(c - a)).normalize()
             })
             .collect();
-        let bounding_spheres = triangles
+        let bounding_spheres: Vec<(Point3<f64>, f64)> = triangles
             .iter()
             .map(|tri| {
                 let [a, b, c] = corners(&vertices, tri);
@@ -201,11 +226,18 @@ impl TriangleMesh {
             reason: e.to_string(),
         })?;
         let smoothing_radius = settings.smoothing.radius(diagonal);
+        let smoothing_candidates = candidate_lists(
+            &trimesh,
+            &bounding_spheres,
+            smoothing_radius,
+            SMOOTHING_CANDIDATE_BUDGET,
+        );
         Ok(Self {
             vertices,
             triangles,
             face_normals,
             bounding_spheres,
+            smoothing_candidates,
             trimesh,
             diagonal,
             smoothing_radius,
@@ -301,8 +333,32 @@ impl TriangleMesh {
         let (projection, (triangle, _)) = self
             .trimesh
             .project_local_point_and_get_location(to_glam(point), false);
-        let triangle = triangle as usize;
-        let surface = point_from_glam(projection.point);
+        self.surface_point(point, point_from_glam(projection.point), triangle as usize)
+    }
+
+    /// Projection of a finite point known to lie within `reach` of the surface (for
+    /// instance a point moved by `reach` from a surface point): the same result as
+    /// [`Self::project_finite`], found faster because the BVH search is bounded.
+    pub(crate) fn project_near(&self, point: &Point3<f64>, reach: f64) -> SurfacePoint {
+        // A little slack so that round-off in `reach` cannot lose the closest point.
+        let bound = reach * (1.0 + 1e-9) + 1e-12 * self.diagonal;
+        match self
+            .trimesh
+            .project_local_point_and_get_location_with_max_dist(to_glam(point), false, bound)
+        {
+            Some((projection, (triangle, _))) => {
+                self.surface_point(point, point_from_glam(projection.point), triangle as usize)
+            }
+            None => self.project_finite(point),
+        }
+    }
+
+    fn surface_point(
+        &self,
+        point: &Point3<f64>,
+        surface: Point3<f64>,
+        triangle: usize,
+    ) -> SurfacePoint {
         let face_normal = self
             .face_normals
             .get(triangle)
@@ -318,7 +374,27 @@ impl TriangleMesh {
         }
     }
 
+    /// The smoothed normal at `surface` on `triangle`, from the triangle's precomputed
+    /// candidate faces (or the BVH when there are no lists).
     fn smoothed_normal(
+        &self,
+        surface: &Point3<f64>,
+        triangle: usize,
+        face_normal: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        match &self.smoothing_candidates {
+            Some(lists) => self.blend_faces(
+                surface,
+                triangle,
+                face_normal,
+                lists.of(triangle).iter().copied(),
+            ),
+            None => self.smoothed_normal_by_bvh(surface, triangle, face_normal),
+        }
+    }
+
+    /// The reference evaluation: the faces near `surface` found by a BVH box query.
+    fn smoothed_normal_by_bvh(
         &self,
         surface: &Point3<f64>,
         triangle: usize,
@@ -328,7 +404,24 @@ impl TriangleMesh {
         let h = self.smoothing_radius;
         let aabb =
             parry3d_f64::bounding_volume::Aabb::new(p - GVector::splat(h), p + GVector::splat(h));
-        let neighbours = self.trimesh.bvh().intersect_aabb(&aabb).filter_map(|f| {
+        self.blend_faces(
+            surface,
+            triangle,
+            face_normal,
+            self.trimesh.bvh().intersect_aabb(&aabb),
+        )
+    }
+
+    /// Blends the normals of the candidate faces within the band of `surface`.
+    fn blend_faces(
+        &self,
+        surface: &Point3<f64>,
+        triangle: usize,
+        face_normal: &Vector3<f64>,
+        candidates: impl Iterator<Item = u32>,
+    ) -> Vector3<f64> {
+        let h = self.smoothing_radius;
+        let neighbours = candidates.filter_map(|f| {
             let f = f as usize;
             let normal = *self.face_normals.get(f)?;
             if f == triangle {
@@ -364,6 +457,45 @@ impl TriangleMesh {
     }
 }
 
+/// For each triangle `t` the faces `f` whose bounding spheres come within `h` of each
+/// other, `|c_t − c_f| < r_t + r_f + h`: a superset of the faces within `h` of any point
+/// of `t`, so blending over the list gives the same field as the BVH query. `None` when
+/// the lists would exceed `budget` entries.
+fn candidate_lists(
+    trimesh: &TriMesh,
+    spheres: &[(Point3<f64>, f64)],
+    h: f64,
+    budget: usize,
+) -> Option<CandidateLists> {
+    // Covers round-off in the projected point (which lies on `t` to ~1e-16 m).
+    let slack = 1e-9 * (1.0 + h);
+    let mut offsets = Vec::with_capacity(spheres.len() + 1);
+    let mut faces = Vec::new();
+    offsets.push(0);
+    for (centre, radius) in spheres {
+        let reach = radius + h + slack;
+        let c = to_glam(centre);
+        let aabb = parry3d_f64::bounding_volume::Aabb::new(
+            c - GVector::splat(reach),
+            c + GVector::splat(reach),
+        );
+        faces.extend(trimesh.bvh().intersect_aabb(&aabb).filter(|&f| {
+            spheres
+                .get(f as usize)
+                .is_some_and(|(other, r)| (centre - other).norm() < reach + r)
+        }));
+        if faces.len() > budget {
+            tracing::debug!(
+                triangles = spheres.len(),
+                "smoothing candidate lists over budget: using BVH queries"
+            );
+            return None;
+        }
+        offsets.push(faces.len());
+    }
+    Some(CandidateLists { offsets, faces })
+}
+
 /// Helper for generators and loaders that produce glam-free point lists.
 pub(crate) fn corners(vertices: &[Point3<f64>], tri: &[usize; 3]) -> [Point3<f64>; 3] {
     tri.map(|i| vertices.get(i).copied().unwrap_or_else(Point3::origin))
@@ -377,4 +509,83 @@ fn bounding_diagonal(vertices: &[Point3<f64>]) -> f64 {
         hi = hi.sup(&v.coords);
     }
     (hi - lo).norm()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Every generator at a coarse resolution, a thin wall, and the default torus (built
+    /// once for all proptest cases).
+    fn meshes() -> &'static [TriangleMesh] {
+        static MESHES: std::sync::OnceLock<Vec<TriangleMesh>> = std::sync::OnceLock::new();
+        MESHES.get_or_init(build_meshes)
+    }
+
+    fn build_meshes() -> Vec<TriangleMesh> {
+        let thin_wall = Shape::Box {
+            size: Vector3::new(0.5, 0.4, 0.01),
+        };
+        [
+            Shape::cube(),
+            Shape::paper_box(),
+            Shape::sphere(),
+            Shape::dodecahedron(),
+            Shape::torus(),
+            thin_wall,
+        ]
+        .into_iter()
+        .map(|shape| TriangleMesh::from_shape(shape, MeshResolution::new(24, 12)).unwrap())
+        .chain(std::iter::once(
+            TriangleMesh::from_shape(Shape::torus(), MeshResolution::default()).unwrap(),
+        ))
+        .collect()
+    }
+
+    fn point() -> impl Strategy<Value = Point3<f64>> {
+        (-0.7..0.7f64, -0.7..0.7f64, -0.7..0.7f64).prop_map(|(x, y, z)| Point3::new(x, y, z))
+    }
+
+    proptest! {
+        /// The per-triangle candidate lists give the BVH query's smoothed normal.
+        #[test]
+        fn candidate_lists_match_the_bvh_query(p in point()) {
+            for mesh in meshes() {
+                prop_assert!(mesh.smoothing_candidates.is_some());
+                let s = mesh.project_finite(&p);
+                let reference = mesh.smoothed_normal_by_bvh(&s.point, s.triangle, &s.face_normal);
+                prop_assert!((s.normal - reference).norm() < 1e-12, "{} vs {}", s.normal, reference);
+            }
+        }
+
+        /// The bounded projection of a point moved off the surface is the full projection.
+        #[test]
+        fn bounded_projection_matches_the_full_one(
+            p in point(),
+            (dx, dy, dz) in (-0.05..0.05f64, -0.05..0.05f64, -0.05..0.05f64),
+        ) {
+            for mesh in meshes() {
+                let on = mesh.project_finite(&p);
+                let offset = Vector3::new(dx, dy, dz);
+                let moved = on.point + offset;
+                let fast = mesh.project_near(&moved, offset.norm());
+                let full = mesh.project_finite(&moved);
+                prop_assert!((fast.point - full.point).norm() < 1e-12);
+                prop_assert!((fast.normal - full.normal).norm() < 1e-9);
+                prop_assert!((fast.distance - full.distance).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn candidate_lists_respect_their_budget() {
+        let mesh = TriangleMesh::from_shape(Shape::torus(), MeshResolution::default()).unwrap();
+        let lists = mesh.smoothing_candidates.as_ref().unwrap();
+        assert!(lists.of(0).contains(&0));
+        let total = lists.faces.len();
+        let h = mesh.smoothing_radius();
+        assert!(candidate_lists(&mesh.trimesh, &mesh.bounding_spheres, h, total).is_some());
+        assert!(candidate_lists(&mesh.trimesh, &mesh.bounding_spheres, h, total - 1).is_none());
+    }
 }

@@ -70,7 +70,12 @@ impl StepContext<'_> {
         let [tx, ty] = TriangleMesh::tangent_basis(&n);
         let basis = Matrix3x2::from_columns(&[tx, ty]);
         let delta = self.settings.normal_difference_step;
-        let normal_at = |offset: Vector3<f64>| self.mesh.project_finite(&(s.point + offset)).normal;
+        // `s.point` is on the surface, so `s.point ± δt` is within δ of it.
+        let normal_at = |offset: Vector3<f64>| {
+            self.mesh
+                .project_near(&(s.point + offset), offset.norm())
+                .normal
+        };
         // Eq. 16: central differences of the smoothed normal field along t_x and t_y.
         let dn = Matrix3x2::from_columns(&[
             (normal_at(tx * delta) - normal_at(-tx * delta)) / (2.0 * delta),
@@ -130,9 +135,9 @@ impl StepContext<'_> {
         };
         let mut scale = 1.0;
         for _ in 0..=self.settings.max_step_halvings {
-            let trial = self
-                .mesh
-                .project_finite(&(old.point + basis * step * scale));
+            // The old point is on the surface, so the moved one is within the step.
+            let offset = basis * step * scale;
+            let trial = self.mesh.project_near(&(old.point + offset), offset.norm());
             contacts.set(k, trial);
             let trial_cost = self.model.cost(&contacts.points, &contacts.normals);
             if trial_cost <= cost + COST_SLACK * (1.0 + cost.abs()) {
