@@ -2,7 +2,12 @@
 //!
 //! `cargo bench -p contact`: the paper's box with K = 2 to convergence (target ≤ 100 µs),
 //! the 2,304-triangle torus with K = 2 (target ≤ 1 ms), a projection with smoothed normal,
-//! and the single-contact QP with each backend. Meshes and selectors are built once.
+//! and the single-contact QP with each backend. Meshes and selectors are built once. The
+//! searches and the projection are also timed in this thread's CPU time (`…/cpu`), which
+//! stays meaningful on a shared, loaded machine.
+
+#[path = "../../impact/benches/cpu_clock.rs"]
+mod cpu_clock;
 
 use contact::prelude::*;
 use contact::BoxQp;
@@ -43,13 +48,17 @@ fn searches(c: &mut Criterion) {
     ] {
         let boxed = selector(Shape::paper_box(), backend);
         let query = box_query();
-        group.bench_function(format!("box_k2_{name}"), |b| {
-            b.iter(|| boxed.select(black_box(&query)))
+        let search = || boxed.select(black_box(&query));
+        group.bench_function(format!("box_k2_{name}"), |b| b.iter(search));
+        group.bench_function(format!("box_k2_{name}/cpu"), |b| {
+            b.iter_custom(|iters| cpu_clock::thread_cpu_time(iters, search))
         });
         let torus = selector(Shape::torus(), backend);
         let query = torus_query();
-        group.bench_function(format!("torus2304_k2_{name}"), |b| {
-            b.iter(|| torus.select(black_box(&query)))
+        let search = || torus.select(black_box(&query));
+        group.bench_function(format!("torus2304_k2_{name}"), |b| b.iter(search));
+        group.bench_function(format!("torus2304_k2_{name}/cpu"), |b| {
+            b.iter_custom(|iters| cpu_clock::thread_cpu_time(iters, search))
         });
     }
     group.finish();
@@ -59,8 +68,12 @@ fn kernels(c: &mut Criterion) {
     let mut group = c.benchmark_group("kernels");
     let torus = TriangleMesh::from_shape(Shape::torus(), MeshResolution::default()).expect("mesh");
     let point = Point3::new(0.2, 0.13, 0.06);
+    let project = || torus.project_local(black_box(&point));
     group.bench_function("torus2304_project_with_smoothed_normal", |b| {
-        b.iter(|| torus.project_local(black_box(&point)))
+        b.iter(project)
+    });
+    group.bench_function("torus2304_project_with_smoothed_normal/cpu", |b| {
+        b.iter_custom(|iters| cpu_clock::thread_cpu_time(iters, project))
     });
     let qp = BoxQp {
         hessian: Matrix2::new(4.5, 0.7, 0.7, 4.2),
