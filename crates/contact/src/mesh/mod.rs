@@ -43,6 +43,18 @@ impl CandidateLists {
     }
 }
 
+/// One face as the smoothing loop reads it: normal, bounding sphere and the corner `a`
+/// with the edges `ab`, `ac` (for the exact distance), in one cache-friendly record.
+#[derive(Debug, Clone, Copy)]
+struct SmoothingFace {
+    normal: Vector3<f64>,
+    centre: Point3<f64>,
+    radius: f64,
+    a: Point3<f64>,
+    ab: Vector3<f64>,
+    ac: Vector3<f64>,
+}
+
 /// How a mesh is built.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[non_exhaustive]
@@ -110,8 +122,8 @@ pub struct TriangleMesh {
     vertices: Vec<Point3<f64>>,
     triangles: Vec<[usize; 3]>,
     face_normals: Vec<Vector3<f64>>,
-    /// Centroid and circumscribing radius of each triangle (smoothing pre-filter).
-    bounding_spheres: Vec<(Point3<f64>, f64)>,
+    /// What the smoothing loop reads per face, packed together.
+    smoothing_faces: Vec<SmoothingFace>,
     /// For each triangle, every face that can lie within the smoothing band of one of
     /// its points (`None` when the lists would exceed [`SMOOTHING_CANDIDATE_BUDGET`]; the
     /// smoothed normal then queries the BVH).
@@ -197,7 +209,7 @@ impl TriangleMesh {
                 tri.swap(1, 2);
             }
         }
-        let face_normals = triangles
+        let face_normals: Vec<Vector3<f64>> = triangles
             .iter()
             .map(|tri| {
                 let [a, b, c] = corners(&vertices, tri);
@@ -226,9 +238,24 @@ impl TriangleMesh {
             reason: e.to_string(),
         })?;
         let smoothing_radius = settings.smoothing.radius(diagonal);
+        let smoothing_faces: Vec<SmoothingFace> = triangles
+            .iter()
+            .zip(face_normals.iter().zip(&bounding_spheres))
+            .map(|(tri, (normal, (centre, radius)))| {
+                let [a, b, c] = corners(&vertices, tri);
+                SmoothingFace {
+                    normal: *normal,
+                    centre: *centre,
+                    radius: *radius,
+                    a,
+                    ab: b - a,
+                    ac: c - a,
+                }
+            })
+            .collect();
         let smoothing_candidates = candidate_lists(
             &trimesh,
-            &bounding_spheres,
+            &smoothing_faces,
             smoothing_radius,
             SMOOTHING_CANDIDATE_BUDGET,
         );
@@ -236,7 +263,7 @@ impl TriangleMesh {
             vertices,
             triangles,
             face_normals,
-            bounding_spheres,
+            smoothing_faces,
             smoothing_candidates,
             trimesh,
             diagonal,
@@ -423,19 +450,17 @@ impl TriangleMesh {
         let h = self.smoothing_radius;
         let neighbours = candidates.filter_map(|f| {
             let f = f as usize;
-            let normal = *self.face_normals.get(f)?;
+            let face = self.smoothing_faces.get(f)?;
             if f == triangle {
-                return Some((normal, 0.0));
+                return Some((face.normal, 0.0));
             }
             // Cheap rejection by the triangle's bounding sphere before the exact distance.
-            let (centre, radius) = *self.bounding_spheres.get(f)?;
-            if (surface - centre).norm() - radius >= h {
+            if (surface - face.centre).norm() - face.radius >= h {
                 return None;
             }
-            let [a, b, c] = corners(&self.vertices, self.triangles.get(f)?);
             Some((
-                normal,
-                smoothing::squared_distance_to_triangle(surface, &a, &b, &c).sqrt(),
+                face.normal,
+                smoothing::squared_distance_to_edges(surface, &face.a, &face.ab, &face.ac).sqrt(),
             ))
         });
         smoothing::blend(face_normal, h, neighbours)
@@ -463,7 +488,7 @@ impl TriangleMesh {
 /// the lists would exceed `budget` entries.
 fn candidate_lists(
     trimesh: &TriMesh,
-    spheres: &[(Point3<f64>, f64)],
+    spheres: &[SmoothingFace],
     h: f64,
     budget: usize,
 ) -> Option<CandidateLists> {
@@ -472,7 +497,7 @@ fn candidate_lists(
     let mut offsets = Vec::with_capacity(spheres.len() + 1);
     let mut faces = Vec::new();
     offsets.push(0);
-    for (centre, radius) in spheres {
+    for SmoothingFace { centre, radius, .. } in spheres {
         let reach = radius + h + slack;
         let c = to_glam(centre);
         let aabb = parry3d_f64::bounding_volume::Aabb::new(
@@ -482,7 +507,7 @@ fn candidate_lists(
         faces.extend(trimesh.bvh().intersect_aabb(&aabb).filter(|&f| {
             spheres
                 .get(f as usize)
-                .is_some_and(|(other, r)| (centre - other).norm() < reach + r)
+                .is_some_and(|other| (centre - other.centre).norm() < reach + other.radius)
         }));
         if faces.len() > budget {
             tracing::debug!(
@@ -585,7 +610,7 @@ mod tests {
         assert!(lists.of(0).contains(&0));
         let total = lists.faces.len();
         let h = mesh.smoothing_radius();
-        assert!(candidate_lists(&mesh.trimesh, &mesh.bounding_spheres, h, total).is_some());
-        assert!(candidate_lists(&mesh.trimesh, &mesh.bounding_spheres, h, total - 1).is_none());
+        assert!(candidate_lists(&mesh.trimesh, &mesh.smoothing_faces, h, total).is_some());
+        assert!(candidate_lists(&mesh.trimesh, &mesh.smoothing_faces, h, total - 1).is_none());
     }
 }

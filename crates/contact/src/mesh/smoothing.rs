@@ -109,20 +109,32 @@ mod tests {
     }
 }
 
-/// Squared distance from `p` to the triangle `abc` (closest point by Voronoi regions,
-/// Ericson, *Real-Time Collision Detection*, 5.1.5).
+/// Squared distance from `p` to the triangle `abc` (test form of the one below).
+#[cfg(test)]
 pub(crate) fn squared_distance_to_triangle(
     p: &Point3<f64>,
     a: &Point3<f64>,
     b: &Point3<f64>,
     c: &Point3<f64>,
 ) -> f64 {
-    let (ab, ac, ap) = (b - a, c - a, p - a);
+    squared_distance_to_edges(p, a, &(b - a), &(c - a))
+}
+
+/// Squared distance from `p` to the triangle with corner `a` and edges `ab`, `ac`
+/// (precomputed per face): closest point by Voronoi regions, Ericson, *Real-Time
+/// Collision Detection*, 5.1.5.
+pub(crate) fn squared_distance_to_edges(
+    p: &Point3<f64>,
+    a: &Point3<f64>,
+    ab: &Vector3<f64>,
+    ac: &Vector3<f64>,
+) -> f64 {
+    let (ab, ac, ap) = (*ab, *ac, p - a);
     let (d1, d2) = (ab.dot(&ap), ac.dot(&ap));
     if d1 <= 0.0 && d2 <= 0.0 {
         return ap.norm_squared();
     }
-    let bp = p - b;
+    let bp = ap - ab;
     let (d3, d4) = (ab.dot(&bp), ac.dot(&bp));
     if d3 >= 0.0 && d4 <= d3 {
         return bp.norm_squared();
@@ -132,7 +144,7 @@ pub(crate) fn squared_distance_to_triangle(
         let v = d1 / (d1 - d3);
         return (ap - ab * v).norm_squared();
     }
-    let cp = p - c;
+    let cp = ap - ac;
     let (d5, d6) = (ab.dot(&cp), ac.dot(&cp));
     if d6 >= 0.0 && d5 <= d6 {
         return cp.norm_squared();
@@ -145,7 +157,7 @@ pub(crate) fn squared_distance_to_triangle(
     let va = d3 * d6 - d5 * d4;
     if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
         let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-        return (bp - (c - b) * w).norm_squared();
+        return (bp - (ac - ab) * w).norm_squared();
     }
     let denom = 1.0 / (va + vb + vc);
     let (v, w) = (vb * denom, vc * denom);
