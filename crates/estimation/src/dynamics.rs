@@ -12,6 +12,8 @@ use crate::environment::{Conveyor, Environment, FreeFlight, Tether};
 use crate::error::{EstimationError, Result};
 use crate::state::RigidBodyState;
 
+mod jacobian;
+
 /// Raw integration variables; the quaternion may leave the unit sphere inside a step.
 #[derive(Clone, Copy)]
 struct Raw {

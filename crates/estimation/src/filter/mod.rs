@@ -5,8 +5,8 @@
 //!
 //! * Process: the nominal state follows the environment model exactly (same integrator
 //!   as the [`Predictor`](crate::Predictor)); the covariance follows
-//!   `P <- F P F^T + Q(dt)` with `F` the flow's Jacobian in error coordinates (forward
-//!   differences, step 1e-6) and `Q` white acceleration noise: per axis
+//!   `P <- F P F^T + Q(dt)` with `F` the flow's analytic Jacobian in error coordinates
+//!   (see `dynamics::jacobian`; forward differences only for the conveyor's contact) and `Q` white acceleration noise: per axis
 //!   `q [[dt^3/3, dt^2/2], [dt^2/2, dt]]` on `(dp, dv)` and on `(dtheta, domega)`.
 //! * Measurement: `z = (p, q)`, residual `r = (p_m - p, log(q_m q^-1))` (sign of `q_m`
 //!   irrelevant), `H = [I6 0]`, noise `diag(sigma_p^2 I3, sigma_r^2 I3)`; gated by
@@ -28,7 +28,7 @@ use crate::dynamics::Dynamics;
 use crate::environment::Environment;
 use crate::error::{EstimationError, Result};
 use crate::measurement::{PoseMeasurement, ValidPose};
-use crate::state::{block, rotation_vector, Covariance, ErrorVector, RigidBodyState};
+use crate::state::{block, rotation_vector, Covariance, RigidBodyState};
 
 use settings::EkfSettings;
 
@@ -359,15 +359,7 @@ impl Ekf {
         if dt <= 0.0 {
             return *est;
         }
-        let x = self.dynamics.flow(&est.state, dt);
-        let eps = 1e-6;
-        let mut f = Covariance::zeros();
-        for j in 0..RigidBodyState::NDX {
-            let mut dx = ErrorVector::zeros();
-            dx[j] = eps;
-            let xj = self.dynamics.flow(&est.state.retract(&dx), dt);
-            f.set_column(j, &(xj.difference(&x) / eps));
-        }
+        let (x, f) = self.dynamics.flow_with_jacobian(&est.state, dt);
         let mut p = f * est.covariance * f.transpose();
         let qa = self.settings.linear_acceleration_noise.powi(2);
         let qw = self.settings.angular_acceleration_noise.powi(2);
@@ -446,15 +438,9 @@ impl Ekf {
         let Some(c0) = self.dynamics.constraint_residual(&est.state) else {
             return est;
         };
-        let eps = 1e-7;
-        let mut c = SMatrix::<f64, 2, 12>::zeros();
-        for j in 0..RigidBodyState::NDX {
-            let mut dx = ErrorVector::zeros();
-            dx[j] = eps;
-            if let Some(cj) = self.dynamics.constraint_residual(&est.state.retract(&dx)) {
-                c.set_column(j, &((cj - c0) / eps));
-            }
-        }
+        let Some(c) = self.dynamics.constraint_jacobian(&est.state) else {
+            return est;
+        };
         let rc = self.settings.constraint_noise.powi(2);
         let pct = est.covariance * c.transpose();
         let s = c * pct + SMatrix::<f64, 2, 2>::identity() * rc;

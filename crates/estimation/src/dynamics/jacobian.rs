@@ -1,0 +1,543 @@
+//! Analytic error-state Jacobians of the models, for the EKF's covariance propagation.
+//!
+//! The error state is `(dp, dtheta, dv, domega)` with `q = Exp(dtheta) q_hat` (world frame).
+//! Along a trajectory it obeys `d(dx)/dt = A(x) dx` with
+//!
+//! ```text
+//! d(dp)/dt     = dv
+//! d(dtheta)/dt = [omega]x dtheta + domega
+//! d(dv)/dt     = d acc / dx      (drag: -K/m (|v| I + v v^T / |v|); tether: tension term)
+//! d(domega)/dt = d alpha / dx    (Euler's equations, plus the tether's constraint torque)
+//! ```
+//!
+//! For the torque-free part `alpha = R f(R^T omega)`, `f(w) = I^-1 ((I w) x w)`, so with
+//! `J_f = I^-1 ([I w]x - [w]x I)`: `d alpha / d omega = R J_f R^T` and
+//! `d alpha / d theta = -[alpha]x + (d alpha / d omega) [omega]x`. The tether's
+//! acceleration `(g - n lambda / m, alpha_0 - y lambda)` with `y = I_w^-1 (r x n)`,
+//! `lambda = b / k` is differentiated term by term (chain rule below).
+//!
+//! One integration step of size `h <= 10 ms` (the EKF's measurement period) maps the error
+//! by `exp(h A(x_mid))` (evaluated at the step's midpoint, truncated after the cubic term;
+//! local error `O(h^3)`); longer steps integrate the variational equation with RK4 on the
+//! stage states (`O(h^5)`). For the tether the Jacobian of the exact projection follows.
+//! Measured against central differences of the flow (tests below): <= 1e-6 relative over
+//! one 4 ms step (free flight, drag, tether: 2e-6) and over 0.3 s in 30 ms steps (free
+//! flight), 1.5e-4 for the tether over 0.3 s in 30 ms steps (4th order in the step).
+//! The conveyor's contact step has no smooth closed form; its Jacobian is taken by forward
+//! differences of that step (12 extra contact steps, only while in contact).
+
+use nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
+
+use super::{Dynamics, Raw};
+use crate::environment::{Environment, FreeFlight, Tether};
+use crate::state::{block, Covariance, ErrorVector, RigidBodyState};
+
+/// Longest step (s) whose Jacobian is `exp(h A(x_mid))`; longer steps use RK4 on the
+/// variational equation.
+const SHORT_STEP: f64 = 0.01;
+
+/// A 3 x 12 block of rows of an error-state Jacobian.
+type Rows3 = SMatrix<f64, 3, 12>;
+/// One row of an error-state Jacobian.
+type Row = SMatrix<f64, 1, 12>;
+
+/// `[0 .. M .. 0]`: `m` placed in the columns of the error block starting at `col`.
+fn rows_at(col: usize, m: &Matrix3<f64>) -> Rows3 {
+    let mut out = Rows3::zeros();
+    out.fixed_view_mut::<3, 3>(0, col).copy_from(m);
+    out
+}
+
+/// Torque-free world angular acceleration and its Jacobians `(alpha, d/dtheta, d/domega)`.
+fn euler_terms(
+    inertia: Option<&(Matrix3<f64>, Matrix3<f64>)>,
+    r: &Matrix3<f64>,
+    w: &Vector3<f64>,
+) -> (Vector3<f64>, Matrix3<f64>, Matrix3<f64>) {
+    let Some((i, inv)) = inertia else {
+        return (Vector3::zeros(), Matrix3::zeros(), Matrix3::zeros());
+    };
+    let wb = r.tr_mul(w);
+    let iwb = i * wb;
+    let alpha = r * (inv * iwb.cross(&wb));
+    let jf = inv * (iwb.cross_matrix() - wb.cross_matrix() * i);
+    let d_omega = r * jf * r.transpose();
+    let d_theta = -alpha.cross_matrix() + d_omega * w.cross_matrix();
+    (alpha, d_theta, d_omega)
+}
+
+/// `exp(m)` truncated after the cubic term (Horner form).
+fn exp_cubic(m: &Covariance) -> Covariance {
+    let id = Covariance::identity();
+    let inner = id + m * (1.0 / 3.0);
+    let mid = id + m * inner * 0.5;
+    id + m * mid
+}
+
+/// The state halfway between two nearby states (linear in `p, v, omega`, normalised
+/// quaternion mean).
+fn midpoint(a: &RigidBodyState, b: &RigidBodyState) -> RigidBodyState {
+    let (qa, qb) = (a.orientation.coords, b.orientation.coords);
+    let qb = if qa.dot(&qb) < 0.0 { -qb } else { qb };
+    RigidBodyState {
+        position: (a.position + b.position) * 0.5,
+        orientation: UnitQuaternion::new_normalize(nalgebra::Quaternion::from(qa + qb)),
+        linear_velocity: (a.linear_velocity + b.linear_velocity) * 0.5,
+        angular_velocity: (a.angular_velocity + b.angular_velocity) * 0.5,
+    }
+}
+
+impl Dynamics {
+    /// The continuous-time error-state Jacobian `A(x)` of the smooth models (free flight,
+    /// the tether and the conveyor's flight phase).
+    pub(crate) fn rate_jacobian(&self, s: &RigidBodyState) -> Covariance {
+        let r = *s.orientation.to_rotation_matrix().matrix();
+        let w = &s.angular_velocity;
+        let mut a = Covariance::zeros();
+        let id = Matrix3::identity();
+        a.fixed_view_mut::<3, 3>(block::POSITION, block::LINEAR_VELOCITY)
+            .copy_from(&id);
+        a.fixed_view_mut::<3, 3>(block::ORIENTATION, block::ORIENTATION)
+            .copy_from(&w.cross_matrix());
+        a.fixed_view_mut::<3, 3>(block::ORIENTATION, block::ANGULAR_VELOCITY)
+            .copy_from(&id);
+        let (acc, alpha) = match &self.environment {
+            Environment::FreeFlight(f) => self.free_flight_rows(f, &r, s),
+            Environment::Conveyor(_) => self.free_flight_rows(&FreeFlight::default(), &r, s),
+            Environment::Tether(t) => self.tether_rows(t, &r, s),
+        };
+        a.fixed_view_mut::<3, 12>(block::LINEAR_VELOCITY, 0)
+            .copy_from(&acc);
+        a.fixed_view_mut::<3, 12>(block::ANGULAR_VELOCITY, 0)
+            .copy_from(&alpha);
+        a
+    }
+
+    fn free_flight_rows(
+        &self,
+        f: &FreeFlight,
+        r: &Matrix3<f64>,
+        s: &RigidBodyState,
+    ) -> (Rows3, Rows3) {
+        let v = &s.linear_velocity;
+        let speed = v.norm();
+        let c = f.drag_coefficient / self.body.mass;
+        let d_acc = if speed > 0.0 && c > 0.0 {
+            -(Matrix3::identity() * speed + v * v.transpose() / speed) * c
+        } else {
+            Matrix3::zeros()
+        };
+        let (_, d_theta, d_omega) = euler_terms(self.body.inertia.as_ref(), r, &s.angular_velocity);
+        (
+            rows_at(block::LINEAR_VELOCITY, &d_acc),
+            rows_at(block::ORIENTATION, &d_theta) + rows_at(block::ANGULAR_VELOCITY, &d_omega),
+        )
+    }
+
+    /// Chain rule through [`Dynamics::tether_accelerations`](super::Dynamics).
+    fn tether_rows(&self, t: &Tether, r: &Matrix3<f64>, s: &RigidBodyState) -> (Rows3, Rows3) {
+        let (p, v, w) = (&s.position, &s.linear_velocity, &s.angular_velocity);
+        let m = self.body.mass;
+        let g = &self.body.gravity;
+        let id = Matrix3::identity();
+        let rw = r * t.attachment;
+        let d = p + rw - t.anchor;
+        let len = d.norm().max(1e-12);
+        let n = d / len;
+        let a_dot = v + w.cross(&rw);
+        let (alpha0, da0_theta, da0_omega) = euler_terms(self.body.inertia.as_ref(), r, w);
+        let rxn = rw.cross(&n);
+
+        let sel_theta = rows_at(block::ORIENTATION, &id);
+        let sel_omega = rows_at(block::ANGULAR_VELOCITY, &id);
+        let j_rw = rows_at(block::ORIENTATION, &-rw.cross_matrix());
+        let j_d = rows_at(block::POSITION, &id) + j_rw;
+        let j_n = (id - n * n.transpose()) / len * j_d;
+        let j_len = n.transpose() * j_d;
+        let j_a = rows_at(
+            block::ORIENTATION,
+            &(w.cross_matrix() * j_rw.fixed_view::<3, 3>(0, block::ORIENTATION)),
+        ) + rows_at(block::LINEAR_VELOCITY, &id)
+            + rows_at(block::ANGULAR_VELOCITY, &-rw.cross_matrix());
+        let j_alpha0 =
+            rows_at(block::ORIENTATION, &da0_theta) + rows_at(block::ANGULAR_VELOCITY, &da0_omega);
+        let j_rxn = rw.cross_matrix() * j_n - n.cross_matrix() * j_rw;
+
+        let (k, y, j_k, j_y) = match &self.body.inertia {
+            Some((_, inv)) => {
+                let inv_w = r * inv * r.transpose();
+                let y = inv_w * rxn;
+                let j_y =
+                    (inv_w * rxn.cross_matrix() - y.cross_matrix()) * sel_theta + inv_w * j_rxn;
+                let j_k = (y.transpose() * j_rxn + y.cross(&rxn).transpose() * sel_theta) * 2.0;
+                (1.0 / m + rxn.dot(&y), y, j_k, j_y)
+            }
+            None => (1.0 / m, Vector3::zeros(), Row::zeros(), Rows3::zeros()),
+        };
+
+        let c = w.cross(&rw);
+        let e = w.cross(&c);
+        let nxw = n.cross(w);
+        let b = n.dot(g) + n.dot(&alpha0.cross(&rw)) + n.dot(&e) + a_dot.norm_squared() / len;
+        let j_b = (g + alpha0.cross(&rw) + e).transpose() * j_n
+            + rxn.transpose() * j_alpha0
+            + n.cross(&alpha0).transpose() * j_rw
+            + (c.cross(&n) + rw.cross(&nxw)).transpose() * sel_omega
+            + nxw.cross(w).transpose() * j_rw
+            + a_dot.transpose() * j_a * (2.0 / len)
+            - j_len * (a_dot.norm_squared() / (len * len));
+        let lambda = b / k;
+        let j_lambda = (j_b - j_k * lambda) / k;
+        let j_acc = -(j_n * lambda + n * j_lambda) / m;
+        let j_alpha = j_alpha0 - j_y * lambda - y * j_lambda;
+        (j_acc, j_alpha)
+    }
+
+    /// Jacobian of [`Dynamics::project`] at `s` (identity without a tether).
+    pub(crate) fn projection_jacobian(&self, s: &RigidBodyState) -> Covariance {
+        let mut out = Covariance::identity();
+        let Environment::Tether(t) = &self.environment else {
+            return out;
+        };
+        let id = Matrix3::identity();
+        let rw = s.orientation * t.attachment;
+        let d = s.position + rw - t.anchor;
+        let len = d.norm();
+        if len < 1e-12 {
+            return out;
+        }
+        let n = d / len;
+        let a_dot = s.linear_velocity + s.angular_velocity.cross(&rw);
+        let (j_n, j_len, j_a) = self.attachment_rows(t, s);
+        let j_p = rows_at(block::POSITION, &id) + j_n * (t.length - len) - n * j_len;
+        let j_v = rows_at(block::LINEAR_VELOCITY, &id)
+            - j_n * n.dot(&a_dot)
+            - n * (a_dot.transpose() * j_n + n.transpose() * j_a);
+        out.fixed_view_mut::<3, 12>(block::POSITION, 0)
+            .copy_from(&j_p);
+        out.fixed_view_mut::<3, 12>(block::LINEAR_VELOCITY, 0)
+            .copy_from(&j_v);
+        out
+    }
+
+    /// Jacobian of [`Dynamics::constraint_residual`] at `s` (`None` without a tether).
+    pub(crate) fn constraint_jacobian(&self, s: &RigidBodyState) -> Option<SMatrix<f64, 2, 12>> {
+        let Environment::Tether(t) = &self.environment else {
+            return None;
+        };
+        let rw = s.orientation * t.attachment;
+        let d = s.position + rw - t.anchor;
+        let len = d.norm().max(1e-12);
+        let n = d / len;
+        let a_dot = s.linear_velocity + s.angular_velocity.cross(&rw);
+        let (j_n, j_len, j_a) = self.attachment_rows(t, s);
+        let mut out = SMatrix::<f64, 2, 12>::zeros();
+        out.fixed_view_mut::<1, 12>(0, 0).copy_from(&j_len);
+        out.fixed_view_mut::<1, 12>(1, 0)
+            .copy_from(&(a_dot.transpose() * j_n + n.transpose() * j_a));
+        Some(out)
+    }
+
+    /// Jacobians of the tether direction `n`, length `|d|` and attachment-point velocity.
+    fn attachment_rows(&self, t: &Tether, s: &RigidBodyState) -> (Rows3, Row, Rows3) {
+        let id = Matrix3::identity();
+        let rw = s.orientation * t.attachment;
+        let d = s.position + rw - t.anchor;
+        let len = d.norm().max(1e-12);
+        let n = d / len;
+        let minus_rw = -rw.cross_matrix();
+        let j_d = rows_at(block::POSITION, &id) + rows_at(block::ORIENTATION, &minus_rw);
+        let j_n = (id - n * n.transpose()) / len * j_d;
+        let j_len = n.transpose() * j_d;
+        let j_a = rows_at(
+            block::ORIENTATION,
+            &(s.angular_velocity.cross_matrix() * minus_rw),
+        ) + rows_at(block::LINEAR_VELOCITY, &id)
+            + rows_at(block::ANGULAR_VELOCITY, &minus_rw);
+        (j_n, j_len, j_a)
+    }
+
+    /// The state after `dt` (as [`Dynamics::flow`]) and the error-state Jacobian of that
+    /// flow, `dx(t + dt) = F dx(t)`.
+    pub(crate) fn flow_with_jacobian(
+        &self,
+        s: &RigidBodyState,
+        dt: f64,
+    ) -> (RigidBodyState, Covariance) {
+        let mut f = Covariance::identity();
+        if dt <= 0.0 {
+            return (*s, f);
+        }
+        let n = (dt / self.max_step).ceil().max(1.0) as usize;
+        let h = dt / n as f64;
+        let mut x = *s;
+        for k in 0..n {
+            let (next, step_jacobian) = self.step_with_jacobian(&x, h);
+            f = if k == 0 {
+                step_jacobian
+            } else {
+                step_jacobian * f
+            };
+            x = next;
+        }
+        (x, f)
+    }
+
+    fn step_with_jacobian(&self, s: &RigidBodyState, h: f64) -> (RigidBodyState, Covariance) {
+        match &self.environment {
+            Environment::Conveyor(c) if self.in_contact(c, s) => {
+                let x = self.contact_step(c, s, h);
+                (x, self.numerical_step_jacobian(s, &x, h))
+            }
+            Environment::Tether(_) => {
+                let (raw, f) = self.smooth_step_with_jacobian(s, h);
+                (self.project(&raw), self.projection_jacobian(&raw) * f)
+            }
+            _ => self.smooth_step_with_jacobian(s, h),
+        }
+    }
+
+    /// One RK4 step of the smooth model (no projection) and its Jacobian: `exp(h A)` at the
+    /// midpoint for short steps (`h <= SHORT_STEP`, the EKF's measurement period), RK4 on the
+    /// variational equation with the stage states for longer ones (local error `O(h^5)`).
+    fn smooth_step_with_jacobian(
+        &self,
+        s: &RigidBodyState,
+        h: f64,
+    ) -> (RigidBodyState, Covariance) {
+        if h <= SHORT_STEP {
+            let x = self.rk4(s, h);
+            let a = self.rate_jacobian(&midpoint(s, &x));
+            return (x, exp_cubic(&(a * h)));
+        }
+        let x0 = Raw::from_state(s);
+        let k1 = self.derivative(&x0);
+        let x1 = x0.axpy(0.5 * h, &k1);
+        let k2 = self.derivative(&x1);
+        let x2 = x0.axpy(0.5 * h, &k2);
+        let k3 = self.derivative(&x2);
+        let x3 = x0.axpy(h, &k3);
+        let k4 = self.derivative(&x3);
+        let sum = Raw {
+            p: k1.p + (k2.p + k3.p) * 2.0 + k4.p,
+            q: k1.q + (k2.q + k3.q) * 2.0 + k4.q,
+            v: k1.v + (k2.v + k3.v) * 2.0 + k4.v,
+            w: k1.w + (k2.w + k3.w) * 2.0 + k4.w,
+        };
+        let id = Covariance::identity();
+        let j1 = self.rate_jacobian(s);
+        let j2 = self.rate_jacobian(&x1.to_state()) * (id + j1 * (0.5 * h));
+        let j3 = self.rate_jacobian(&x2.to_state()) * (id + j2 * (0.5 * h));
+        let j4 = self.rate_jacobian(&x3.to_state()) * (id + j3 * h);
+        let f = id + (j1 + (j2 + j3) * 2.0 + j4) * (h / 6.0);
+        (x0.axpy(h / 6.0, &sum).to_state(), f)
+    }
+
+    /// Forward differences (step 1e-6) of one integration step from `s` to `x`.
+    fn numerical_step_jacobian(
+        &self,
+        s: &RigidBodyState,
+        x: &RigidBodyState,
+        h: f64,
+    ) -> Covariance {
+        let eps = 1e-6;
+        let mut f = Covariance::zeros();
+        for j in 0..RigidBodyState::NDX {
+            let mut dx = ErrorVector::zeros();
+            dx[j] = eps;
+            let xj = self.step(&s.retract(&dx), h);
+            f.set_column(j, &(xj.difference(x) / eps));
+        }
+        f
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::body::BodyModel;
+    use crate::environment::Conveyor;
+
+    /// Central differences of the flow in error coordinates.
+    fn numerical_flow_jacobian(d: &Dynamics, s: &RigidBodyState, dt: f64) -> Covariance {
+        let eps = 1e-6;
+        let x = d.flow(s, dt);
+        let mut f = Covariance::zeros();
+        for j in 0..RigidBodyState::NDX {
+            let mut dx = ErrorVector::zeros();
+            dx[j] = eps;
+            let plus = d.flow(&s.retract(&dx), dt).difference(&x);
+            let minus = d.flow(&s.retract(&-dx), dt).difference(&x);
+            f.set_column(j, &((plus - minus) / (2.0 * eps)));
+        }
+        f
+    }
+
+    fn numerical_rate_jacobian(d: &Dynamics, s: &RigidBodyState) -> Covariance {
+        // The derivative of the flow at dt -> 0: (F(h) - F(-h)) / 2h is not available (no
+        // backward flow), so use a tiny forward step with the cubic term negligible.
+        let h = 1e-4;
+        (numerical_flow_jacobian(d, s, h) - Covariance::identity()) / h
+    }
+
+    fn spinning() -> RigidBodyState {
+        RigidBodyState {
+            position: Vector3::new(0.1, -2.7, 1.1),
+            orientation: UnitQuaternion::from_euler_angles(0.4, 0.2, -0.7),
+            linear_velocity: Vector3::new(0.3, 4.0, 3.5),
+            angular_velocity: Vector3::new(1.0, -2.0, 2.5),
+        }
+    }
+
+    /// On the tether of `t`, the attachment point moving tangentially.
+    fn swinging(t: &Tether) -> RigidBodyState {
+        let orientation = UnitQuaternion::from_euler_angles(0.3, -0.25, 0.8);
+        let n = Vector3::new(0.2, -0.5, -1.0).normalize();
+        let rw = orientation * t.attachment;
+        let w = Vector3::new(0.4, -0.3, 2.2);
+        let mut v = Vector3::new(0.3, 1.5, -0.4);
+        let a_dot = v + w.cross(&rw);
+        v -= n * n.dot(&a_dot);
+        RigidBodyState {
+            position: t.anchor + n * t.length - rw,
+            orientation,
+            linear_velocity: v,
+            angular_velocity: w,
+        }
+    }
+
+    fn dynamics(env: Environment, max_step: f64) -> Dynamics {
+        Dynamics::new(&BodyModel::default(), &env, max_step).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    fn tether() -> Tether {
+        Tether::new(
+            Vector3::new(0.0, 0.0, 4.2),
+            3.0,
+            Vector3::new(0.08, -0.05, 0.21),
+        )
+    }
+
+    fn assert_close(a: &Covariance, b: &Covariance, tol: f64, what: &str) {
+        let err = (a - b).abs().max();
+        let scale = b.abs().max().max(1.0);
+        assert!(
+            err <= tol * scale,
+            "{what}: max deviation {err:e} (scale {scale})\n{a}\n{b}"
+        );
+    }
+
+    #[test]
+    fn rate_jacobians_match_finite_differences() {
+        let cases = [
+            (Environment::default(), spinning()),
+            (
+                Environment::FreeFlight(FreeFlight::with_drag(0.2)),
+                spinning(),
+            ),
+            (Environment::Tether(tether()), swinging(&tether())),
+            (
+                Environment::Tether(Tether::new(
+                    Vector3::new(0.0, 0.0, 4.2),
+                    3.0,
+                    Vector3::zeros(),
+                )),
+                swinging(&Tether::new(
+                    Vector3::new(0.0, 0.0, 4.2),
+                    3.0,
+                    Vector3::zeros(),
+                )),
+            ),
+        ];
+        for (env, s) in cases {
+            let d = dynamics(env, 1e-4);
+            // The tether's flow includes the projection; compare its rate only on the
+            // unconstrained model by removing the projection: use the raw RK4 step.
+            let analytic = d.rate_jacobian(&s);
+            let numeric = match env {
+                Environment::Tether(_) => {
+                    let h = 1e-4;
+                    let eps = 1e-6;
+                    let x = d.rk4(&s, h);
+                    let mut f = Covariance::zeros();
+                    for j in 0..RigidBodyState::NDX {
+                        let mut dx = ErrorVector::zeros();
+                        dx[j] = eps;
+                        let plus = d.rk4(&s.retract(&dx), h).difference(&x);
+                        let minus = d.rk4(&s.retract(&-dx), h).difference(&x);
+                        f.set_column(j, &((plus - minus) / (2.0 * eps)));
+                    }
+                    (f - Covariance::identity()) / h
+                }
+                _ => numerical_rate_jacobian(&d, &s),
+            };
+            // Forward-step estimate: O(h |A|^2) bias plus rounding.
+            assert_close(&analytic, &numeric, 2e-3, &format!("{env:?}"));
+        }
+    }
+
+    #[test]
+    fn flow_jacobians_match_finite_differences() {
+        let ff = Environment::default();
+        let drag = Environment::FreeFlight(FreeFlight::with_drag(0.2));
+        let teth = Environment::Tether(tether());
+        for (env, s, dt, max_step, tol) in [
+            (ff, spinning(), 0.004, 0.03, 1e-6),
+            (drag, spinning(), 0.004, 0.03, 1e-6),
+            (teth, swinging(&tether()), 0.004, 0.03, 1e-5),
+            (ff, spinning(), 0.3, 0.03, 1e-6),
+            (teth, swinging(&tether()), 0.3, 0.03, 3e-4),
+        ] {
+            let d = dynamics(env, max_step);
+            let (x, analytic) = d.flow_with_jacobian(&s, dt);
+            assert!(x.difference(&d.flow(&s, dt)).norm() < 1e-15);
+            let numeric = numerical_flow_jacobian(&d, &s, dt);
+            assert_close(&analytic, &numeric, tol, &format!("{env:?} over {dt} s"));
+        }
+    }
+
+    #[test]
+    fn constraint_and_projection_jacobians_match_finite_differences() {
+        let t = tether();
+        let d = dynamics(Environment::Tether(t), 0.03);
+        // Slightly off the constraint, as after an integration step.
+        let mut s = swinging(&t);
+        s.position += Vector3::new(1e-4, -2e-4, 3e-4);
+        s.linear_velocity += Vector3::new(1e-3, 2e-3, -1e-3);
+        let eps = 1e-6;
+        let c = d.constraint_jacobian(&s).unwrap_or_else(SMatrix::zeros);
+        let p = d.projection_jacobian(&s);
+        let residual = |x: &RigidBodyState| d.constraint_residual(x).unwrap_or_default();
+        let x0 = d.project(&s);
+        for j in 0..RigidBodyState::NDX {
+            let mut dx = ErrorVector::zeros();
+            dx[j] = eps;
+            let (plus, minus) = (s.retract(&dx), s.retract(&-dx));
+            let dc = (residual(&plus) - residual(&minus)) / (2.0 * eps);
+            assert!((dc - c.column(j)).norm() < 1e-7, "constraint column {j}");
+            let dp = (d.project(&plus).difference(&x0) - d.project(&minus).difference(&x0))
+                / (2.0 * eps);
+            assert!((dp - p.column(j)).norm() < 1e-7, "projection column {j}");
+        }
+        assert!(dynamics(Environment::default(), 0.03)
+            .constraint_jacobian(&s)
+            .is_none());
+    }
+
+    #[test]
+    fn conveyor_contact_step_uses_the_numerical_jacobian() {
+        let env = Environment::Conveyor(Conveyor::new(0.8, Vector3::new(0.0, 0.8, 0.0)));
+        let d = dynamics(env, 0.004);
+        let s = RigidBodyState {
+            position: Vector3::new(0.0, -1.5, 1.0105),
+            orientation: UnitQuaternion::from_euler_angles(0.0, 0.0, 0.5),
+            linear_velocity: Vector3::new(0.2, 0.3, 0.0),
+            angular_velocity: Vector3::new(0.0, 0.0, 1.0),
+        };
+        let (x, f) = d.flow_with_jacobian(&s, 0.004);
+        assert!(x.difference(&d.flow(&s, 0.004)).norm() < 1e-15);
+        // Inside the contact the belt-relative speed decays: df(v)/dv < 1 along the slip.
+        assert!(f[(block::LINEAR_VELOCITY + 1, block::LINEAR_VELOCITY + 1)] <= 1.0 + 1e-9);
+        assert!(f.iter().all(|v| v.is_finite()));
+    }
+}
