@@ -7,6 +7,35 @@ use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use estimation::prelude::*;
 use nalgebra::{UnitQuaternion, Vector3};
 
+/// CPU time this thread has run, ns (Linux `/proc/thread-self/schedstat`): unlike
+/// criterion's wall-clock figures it excludes time spent descheduled, which matters on the
+/// shared, oversubscribed machine.
+fn thread_cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
+}
+
+/// Prints the mean on-CPU and wall time per call of `f` over `n` calls (after `n / 10`
+/// warm-up calls).
+fn report_cpu_time(name: &str, n: u32, mut f: impl FnMut()) {
+    for _ in 0..n / 10 {
+        f();
+    }
+    let (Some(t0), wall) = (thread_cpu_ns(), std::time::Instant::now()) else {
+        return;
+    };
+    for _ in 0..n {
+        f();
+    }
+    if let Some(t1) = thread_cpu_ns() {
+        println!(
+            "cpu-time {name}: {:.3} us/call on CPU ({:.3} us/call wall), {n} calls",
+            (t1 - t0) as f64 / f64::from(n) / 1e3,
+            wall.elapsed().as_secs_f64() / f64::from(n) * 1e6
+        );
+    }
+}
+
 fn throw() -> RigidBodyState {
     RigidBodyState {
         position: Vector3::new(0.05, -2.75, 1.1),
@@ -67,6 +96,14 @@ fn bench_filter(c: &mut Criterion) {
     ] {
         let (ekf, meas) = running_filter(&env, &start);
         let next = meas[100];
+        // The clone is part of this figure; it is measured alone just below.
+        report_cpu_time(&format!("ekf/{name} (incl. clone)"), 20_000, || {
+            let mut f = ekf.clone();
+            let _ = black_box(f.update(&next));
+        });
+        report_cpu_time(&format!("ekf/{name} clone only"), 20_000, || {
+            black_box(ekf.clone());
+        });
         g.bench_function(name, |b| {
             b.iter_batched(
                 || ekf.clone(),
@@ -92,6 +129,9 @@ fn bench_predictor(c: &mut Criterion) {
         let p = Predictor::new(&body, &env, &PredictorSettings::default())
             .unwrap_or_else(|e| panic!("{e}"));
         let mut out = Vec::with_capacity(61);
+        report_cpu_time(&format!("predict_60_knots/{name}"), 2_000, || {
+            let _ = black_box(p.predict_into(0.0, &start, &times, &mut out));
+        });
         g.bench_function(name, |b| {
             b.iter(|| black_box(p.predict_into(0.0, &start, &times, &mut out)))
         });

@@ -143,13 +143,20 @@ impl Dynamics {
         self.body.gravity
     }
 
+    /// Number and size of the equal steps covering `dt > 0`: `h <= max_step`, allowing a
+    /// relative 1e-9 so that a sample interval of `max_step` plus rounding (e.g.
+    /// `0.404 - 0.400`) takes one step, not two.
+    pub fn steps(&self, dt: f64) -> (usize, f64) {
+        let n = (dt / self.max_step * (1.0 - 1e-9)).ceil().max(1.0) as usize;
+        (n, dt / n as f64)
+    }
+
     /// The state after `dt` seconds (identity for `dt <= 0`), in equal steps `<= max_step`.
     pub fn flow(&self, s: &RigidBodyState, dt: f64) -> RigidBodyState {
         if dt <= 0.0 {
             return *s;
         }
-        let n = (dt / self.max_step).ceil().max(1.0) as usize;
-        let h = dt / n as f64;
+        let (n, h) = self.steps(dt);
         let mut x = *s;
         for _ in 0..n {
             x = self.step(&x, h);

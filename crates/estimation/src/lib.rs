@@ -53,6 +53,7 @@ pub mod evaluation;
 mod filter;
 mod measurement;
 mod predictor;
+mod sparse;
 mod state;
 
 pub use body::BodyModel;

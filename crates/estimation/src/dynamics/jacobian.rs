@@ -30,6 +30,7 @@ use nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
 
 use super::{Dynamics, Raw};
 use crate::environment::{Environment, FreeFlight, Tether};
+use crate::sparse::{block_mask, mul_masked};
 use crate::state::{block, Covariance, ErrorVector, RigidBodyState};
 
 /// Longest step (s) whose Jacobian is `exp(h A(x_mid))`; longer steps use RK4 on the
@@ -66,12 +67,10 @@ fn euler_terms(
     (alpha, d_theta, d_omega)
 }
 
-/// `exp(m)` truncated after the cubic term (Horner form).
-fn exp_cubic(m: &Covariance) -> Covariance {
-    let id = Covariance::identity();
-    let inner = id + m * (1.0 / 3.0);
-    let mid = id + m * inner * 0.5;
-    id + m * mid
+/// `exp(m)` truncated after the quadratic term (`m = h A`, `|m|` ~ 0.01-0.05 for the
+/// EKF's 4 ms steps, so the truncation is ~1e-5 relative).
+fn exp_quadratic(m: &Covariance) -> Covariance {
+    Covariance::identity() + m + mul_masked(m, block_mask(m), m) * 0.5
 }
 
 /// The state halfway between two nearby states (linear in `p, v, omega`, normalised
@@ -268,8 +267,7 @@ impl Dynamics {
         if dt <= 0.0 {
             return (*s, f);
         }
-        let n = (dt / self.max_step).ceil().max(1.0) as usize;
-        let h = dt / n as f64;
+        let (n, h) = self.steps(dt);
         let mut x = *s;
         for k in 0..n {
             let (next, step_jacobian) = self.step_with_jacobian(&x, h);
@@ -291,7 +289,8 @@ impl Dynamics {
             }
             Environment::Tether(_) => {
                 let (raw, f) = self.smooth_step_with_jacobian(s, h);
-                (self.project(&raw), self.projection_jacobian(&raw) * f)
+                let jp = self.projection_jacobian(&raw);
+                (self.project(&raw), mul_masked(&jp, block_mask(&jp), &f))
             }
             _ => self.smooth_step_with_jacobian(s, h),
         }
@@ -308,7 +307,7 @@ impl Dynamics {
         if h <= SHORT_STEP {
             let x = self.rk4(s, h);
             let a = self.rate_jacobian(&midpoint(s, &x));
-            return (x, exp_cubic(&(a * h)));
+            return (x, exp_quadratic(&(a * h)));
         }
         let x0 = Raw::from_state(s);
         let k1 = self.derivative(&x0);

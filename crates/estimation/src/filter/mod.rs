@@ -28,12 +28,12 @@ use crate::dynamics::Dynamics;
 use crate::environment::Environment;
 use crate::error::{EstimationError, Result};
 use crate::measurement::{PoseMeasurement, ValidPose};
+use crate::sparse::congruence;
 use crate::state::{block, rotation_vector, Covariance, RigidBodyState};
 
 use settings::EkfSettings;
 
 type Matrix6 = SMatrix<f64, 6, 6>;
-type Matrix12x6 = SMatrix<f64, 12, 6>;
 type Vector6 = SVector<f64, 6>;
 
 /// A state estimate with its covariance.
@@ -360,7 +360,7 @@ impl Ekf {
             return *est;
         }
         let (x, f) = self.dynamics.flow_with_jacobian(&est.state, dt);
-        let mut p = f * est.covariance * f.transpose();
+        let mut p = congruence(&f, &est.covariance);
         let qa = self.settings.linear_acceleration_noise.powi(2);
         let qw = self.settings.angular_acceleration_noise.powi(2);
         let (d1, d2, d3) = (dt, dt * dt / 2.0, dt * dt * dt / 3.0);
@@ -376,10 +376,11 @@ impl Ekf {
                 p[(b, b)] += q * d1;
             }
         }
+        // Both terms are exactly symmetric.
         Estimate {
             t,
             state: x,
-            covariance: symmetrise(&p),
+            covariance: p,
         }
     }
 
@@ -405,7 +406,17 @@ impl Ekf {
             .ok_or_else(|| EstimationError::NumericalFailure {
                 step: "innovation covariance factorisation".to_owned(),
             })?;
-        let d2 = r.dot(&chol.solve(&r));
+        // With S = L L^T: y = L^-1 r, W^T = L^-1 H P, so d^2 = |y|^2, K r = W y and
+        // P - K H P = P - W W^T (exactly symmetric).
+        let l = chol.l();
+        let hp: SMatrix<f64, 6, 12> = pred.covariance.fixed_rows::<6>(0).into_owned();
+        let (Some(y), Some(wt)) = (l.solve_lower_triangular(&r), l.solve_lower_triangular(&hp))
+        else {
+            return Err(EstimationError::NumericalFailure {
+                step: "innovation covariance solve".to_owned(),
+            });
+        };
+        let d2 = y.norm_squared();
         if !d2.is_finite() {
             return Err(EstimationError::NumericalFailure {
                 step: "innovation distance".to_owned(),
@@ -414,15 +425,10 @@ impl Ekf {
         if d2 > self.settings.gate_threshold {
             return Ok((None, d2));
         }
-        let pht: Matrix12x6 = pred.covariance.fixed_view::<12, 6>(0, 0).into_owned();
-        // K = P H^T S^-1 (S symmetric: solve S K^T = H P).
-        let k: Matrix12x6 = chol.solve(&pht.transpose()).transpose();
-        let state = pred.state.retract(&(k * r));
-        let p = pred.covariance - k * pht.transpose();
         let est = Estimate {
             t: pose.t,
-            state,
-            covariance: symmetrise(&p),
+            state: pred.state.retract(&wt.tr_mul(&y)),
+            covariance: pred.covariance - wt.tr_mul(&wt),
         };
         let est = self.apply_constraints(est);
         if !est.state.is_finite() {
@@ -449,8 +455,10 @@ impl Ekf {
         };
         let k = pct * s_inv;
         let state = self.dynamics.project(&est.state.retract(&(k * (-c0))));
-        let ikc = Covariance::identity() - k * c;
-        let p = ikc * est.covariance * ikc.transpose() + k * k.transpose() * rc;
+        // Joseph form (I - K C) P (I - K C)^T + K R K^T, expanded into rank-2 terms:
+        // P - K (P C^T)^T - (P C^T) K^T + K S K^T.
+        let k_pct = k * pct.transpose();
+        let p = est.covariance - k_pct - k_pct.transpose() + k * s * k.transpose();
         Estimate {
             t: est.t,
             state,
