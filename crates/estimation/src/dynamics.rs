@@ -56,6 +56,11 @@ impl Raw {
 /// Largest step of the conveyor model (s): one measurement period at 250 Hz.
 const CONVEYOR_MAX_STEP: f64 = 0.004;
 
+/// Downward speed (m/s) above which a body in contact counts as landing (its extra
+/// normal force produces friction); below it, e.g. for a resting box's noisy velocity, the
+/// normal force is the weight.
+const LANDING_SPEED: f64 = 0.05;
+
 /// A validated body in a validated environment, ready to integrate.
 #[derive(Debug, Clone)]
 pub(crate) struct Dynamics {
@@ -353,7 +358,17 @@ impl Dynamics {
             Some((i, _)) => (r * i * r.transpose())[(2, 2)],
             None => self.body.mass * (a * a + b * b) / 3.0,
         };
-        let yaw_decel = mu * g * self.body.mass * mean_distance_in_rectangle(a, b) / izz;
+        // Friction follows the normal force: the weight plus (a fraction of) the vertical
+        // contact's deceleration of a landing body, `dvz / h` over the step.
+        let gap0 = s.position.z - c.belt_height - support_depth(&r, he);
+        let (gap, vz) = relax(gap0, s.linear_velocity.z);
+        let landing = s.linear_velocity.z < -LANDING_SPEED;
+        let normal_accel = if landing {
+            g + c.landing_friction_fraction * ((vz - s.linear_velocity.z) / h).max(0.0)
+        } else {
+            g
+        };
+        let yaw_decel = mu * normal_accel * self.body.mass * mean_distance_in_rectangle(a, b) / izz;
         let wz0 = s.angular_velocity.z;
         let (yaw, wz_abs) = coulomb_decay(wz0.abs(), yaw_decel, h);
         let (yaw, wz) = (yaw * wz0.signum(), wz_abs * wz0.signum());
@@ -362,7 +377,7 @@ impl Dynamics {
         let belt = Vector3::new(c.belt_velocity.x, c.belt_velocity.y, 0.0);
         let rel = Vector3::new(s.linear_velocity.x, s.linear_velocity.y, 0.0) - belt;
         let speed = rel.norm();
-        let (dist, speed_after) = coulomb_decay(speed, mu * g, h);
+        let (dist, speed_after) = coulomb_decay(speed, mu * normal_accel, h);
         let dir = if speed > 0.0 {
             rel / speed
         } else {
@@ -373,8 +388,6 @@ impl Dynamics {
             * UnitQuaternion::from_scaled_axis(Vector3::z() * yaw)
             * flat;
         let r_new = *orientation.to_rotation_matrix().matrix();
-        let gap0 = s.position.z - c.belt_height - support_depth(&r, he);
-        let (gap, vz) = relax(gap0, s.linear_velocity.z);
         let horizontal = s.position + belt * h + dir * dist;
         RigidBodyState {
             position: Vector3::new(
@@ -451,5 +464,40 @@ mod tests {
         assert_relative_eq!(out.linear_velocity, belt, epsilon = 1e-6);
         assert!(out.angular_velocity.norm() < 1e-6);
         assert!((out.position.z - 1.01).abs() < 1e-6, "{}", out.position.z);
+    }
+
+    #[test]
+    fn landing_adds_friction_in_proportion_to_the_normal_force() {
+        let belt = Vector3::new(0.0, 0.8, 0.0);
+        let landing = RigidBodyState {
+            position: Vector3::new(0.0, -1.5, 1.012),
+            orientation: UnitQuaternion::identity(),
+            linear_velocity: Vector3::new(0.3, 0.1, -0.6),
+            angular_velocity: Vector3::zeros(),
+        };
+        let slip_after = |fraction: f64, s: &RigidBodyState| {
+            let mut c = Conveyor::new(0.8, belt);
+            c.landing_friction_fraction = fraction;
+            let d = Dynamics::new(&BodyModel::default(), &Environment::Conveyor(c), 0.004)
+                .unwrap_or_else(|e| panic!("{e}"));
+            let out = d.flow(s, 0.02);
+            (out.linear_velocity - belt).xy().norm()
+        };
+        let slip0 = (landing.linear_velocity - belt).xy().norm();
+        // Without the landing term: Coulomb at mu g over the contact time (<= 0.02 s).
+        let coulomb = slip_after(0.0, &landing);
+        assert!(coulomb >= slip0 - 0.5 * 9.81 * 0.02 - 1e-9, "{coulomb}");
+        let with_landing = slip_after(0.5, &landing);
+        assert!(with_landing < coulomb - 0.05, "{with_landing} vs {coulomb}");
+        // A box resting on the belt (no landing) is unaffected by the fraction.
+        let resting = RigidBodyState {
+            position: Vector3::new(0.0, -1.5, 1.01),
+            linear_velocity: Vector3::new(0.3, 0.1, -0.01),
+            ..landing
+        };
+        assert!((slip_after(0.0, &resting) - slip_after(1.0, &resting)).abs() < 1e-12);
+        let mut bad = Conveyor::new(0.8, belt);
+        bad.landing_friction_fraction = 1.5;
+        assert!(Environment::Conveyor(bad).validate().is_err());
     }
 }

@@ -67,13 +67,17 @@ impl Tether {
 /// is within `contact_margin` of the surface it is in contact:
 /// * vertical: the gap to the resting height and the tilt relax as a critically damped
 ///   spring-damper with time constant `contact_time_constant` (a soft belt);
-/// * horizontal: Coulomb friction `-mu g` along the velocity relative to the belt until
-///   the relative velocity vanishes (then the body is carried at the belt's velocity);
-/// * yaw: Coulomb friction torque `mu m g r_eff` with `r_eff` the mean distance of the
+/// * horizontal: Coulomb friction `-mu N / m` along the velocity relative to the belt until
+///   the relative velocity vanishes (then the body is carried at the belt's velocity), with
+///   the normal force per unit mass `N / m = g + c max(0, dvz/dt)` while the body lands
+///   (descends faster than 0.05 m/s): the vertical contact's deceleration adds to the
+///   weight, scaled by `landing_friction_fraction` `c`; otherwise `N / m = g`;
+/// * yaw: Coulomb friction torque `mu N r_eff` with `r_eff` the mean distance of the
 ///   resting face from its centre (uniform pressure), until the yaw rate vanishes.
 ///
 /// The contact flow is solved in closed form per step (translation and yaw decoupled).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 #[non_exhaustive]
 pub struct Conveyor {
     /// Height of the belt's top surface (m). Default 0.80.
@@ -88,6 +92,11 @@ pub struct Conveyor {
     /// Gap below which the body counts as touching the belt (m). Default 0.003 (about the
     /// position noise, so that a resting box is not taken for a flying one).
     pub contact_margin: f64,
+    /// Fraction `c` of the landing's extra normal force (beyond the weight) that produces
+    /// friction, in [0, 1]. 1 is rigid Coulomb friction; soft contacts slip during the
+    /// impact. Default 0.5, calibrated on the shared set's two drop records (MuJoCo soft
+    /// contacts; 0.4-0.6 give similar errors); 0 ignores the landing impulse.
+    pub landing_friction_fraction: f64,
 }
 
 impl Default for Conveyor {
@@ -98,6 +107,7 @@ impl Default for Conveyor {
             friction_coefficient: 0.5,
             contact_time_constant: 0.02,
             contact_margin: 0.003,
+            landing_friction_fraction: 0.5,
         }
     }
 }
@@ -177,6 +187,12 @@ impl Environment {
                 }
                 non_negative("friction_coefficient", c.friction_coefficient)?;
                 non_negative("contact_margin", c.contact_margin)?;
+                if !(0.0..=1.0).contains(&c.landing_friction_fraction) {
+                    return Err(EstimationError::invalid(
+                        "landing_friction_fraction",
+                        "must lie in [0, 1]",
+                    ));
+                }
                 if !(c.contact_time_constant.is_finite() && c.contact_time_constant > 0.0) {
                     return Err(EstimationError::invalid(
                         "contact_time_constant",

@@ -174,9 +174,12 @@ fn accuracy_targets_on_the_shared_set() {
         "free flight {:.4} vs least squares {ls_pred:.4}",
         ff.pred
     );
-    // Conveyor drops: the targets met (see the README for the linear velocity at 0.1 s).
+    // Conveyor drops: every target (landing friction from the contact's normal force).
     let drop = m("conveyor_drop", "meas_n1");
-    assert!(drop.ang[1] <= 0.3, "drop at 0.1 s: {drop:?}");
+    assert!(
+        drop.lin[1] <= 0.05 && drop.ang[1] <= 0.3,
+        "drop at 0.1 s: {drop:?}"
+    );
     assert!(
         drop.lin[2] <= 0.02 && drop.ang[2] <= 0.1,
         "drop at 0.2 s: {drop:?}"
@@ -189,7 +192,7 @@ fn accuracy_targets_on_the_shared_set() {
         "drag model: {dm:?}"
     );
     // Noise, dropped samples and outliers: no divergence, within 3x the 1 mm figures.
-    for g in ["free_flight", "swing", "conveyor_steady"] {
+    for g in ["free_flight", "swing", "conveyor_steady", "conveyor_drop"] {
         let base = m(g, "meas_n1");
         // Dropped samples and outliers: within 3x the 1 mm figures.
         for v in ["meas_n1_outliers", "meas_n1_drop2pct"] {
