@@ -357,26 +357,38 @@ mod tests {
     use crate::body::BodyModel;
     use crate::environment::Conveyor;
 
-    /// Central differences of the flow in error coordinates.
-    fn numerical_flow_jacobian(d: &Dynamics, s: &RigidBodyState, dt: f64) -> Covariance {
+    /// Central differences (step 1e-6) of `map` at `s` in error coordinates.
+    fn central_differences(
+        s: &RigidBodyState,
+        map: impl Fn(&RigidBodyState) -> RigidBodyState,
+    ) -> Covariance {
         let eps = 1e-6;
-        let x = d.flow(s, dt);
+        let x = map(s);
         let mut f = Covariance::zeros();
         for j in 0..RigidBodyState::NDX {
             let mut dx = ErrorVector::zeros();
             dx[j] = eps;
-            let plus = d.flow(&s.retract(&dx), dt).difference(&x);
-            let minus = d.flow(&s.retract(&-dx), dt).difference(&x);
+            let plus = map(&s.retract(&dx)).difference(&x);
+            let minus = map(&s.retract(&-dx)).difference(&x);
             f.set_column(j, &((plus - minus) / (2.0 * eps)));
         }
         f
     }
 
-    fn numerical_rate_jacobian(d: &Dynamics, s: &RigidBodyState) -> Covariance {
-        // The derivative of the flow at dt -> 0: (F(h) - F(-h)) / 2h is not available (no
-        // backward flow), so use a tiny forward step with the cubic term negligible.
+    fn numerical_flow_jacobian(d: &Dynamics, s: &RigidBodyState, dt: f64) -> Covariance {
+        central_differences(s, |x| d.flow(x, dt))
+    }
+
+    /// The flow's derivative at `dt -> 0` from a tiny forward step (no backward flow);
+    /// `raw` skips the tether's projection.
+    fn numerical_rate_jacobian(d: &Dynamics, s: &RigidBodyState, raw: bool) -> Covariance {
         let h = 1e-4;
-        (numerical_flow_jacobian(d, s, h) - Covariance::identity()) / h
+        let f = if raw {
+            central_differences(s, |x| d.rk4(x, h))
+        } else {
+            numerical_flow_jacobian(d, s, h)
+        };
+        (f - Covariance::identity()) / h
     }
 
     fn spinning() -> RigidBodyState {
@@ -450,26 +462,10 @@ mod tests {
         ];
         for (env, s) in cases {
             let d = dynamics(env, 1e-4);
-            // The tether's flow includes the projection; compare its rate only on the
-            // unconstrained model by removing the projection: use the raw RK4 step.
+            // The tether's flow includes the projection; compare the rate of the
+            // unconstrained model (the raw RK4 step).
             let analytic = d.rate_jacobian(&s);
-            let numeric = match env {
-                Environment::Tether(_) => {
-                    let h = 1e-4;
-                    let eps = 1e-6;
-                    let x = d.rk4(&s, h);
-                    let mut f = Covariance::zeros();
-                    for j in 0..RigidBodyState::NDX {
-                        let mut dx = ErrorVector::zeros();
-                        dx[j] = eps;
-                        let plus = d.rk4(&s.retract(&dx), h).difference(&x);
-                        let minus = d.rk4(&s.retract(&-dx), h).difference(&x);
-                        f.set_column(j, &((plus - minus) / (2.0 * eps)));
-                    }
-                    (f - Covariance::identity()) / h
-                }
-                _ => numerical_rate_jacobian(&d, &s),
-            };
+            let numeric = numerical_rate_jacobian(&d, &s, matches!(env, Environment::Tether(_)));
             // Forward-step estimate: O(h |A|^2) bias plus rounding.
             assert_close(&analytic, &numeric, 2e-3, &format!("{env:?}"));
         }
