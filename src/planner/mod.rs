@@ -258,13 +258,9 @@ impl Planner {
     }
 
     fn solver_settings(&self, warm: bool) -> IpmSettings {
+        // Warm: the reference's Ipopt warm-start options (μ₀ = 1e-3, pushes 1e-6).
         let mut s = if warm {
-            let mut s = IpmSettings::default();
-            s.warm_start_mu_init = 1e-3;
-            s.warm_start_bound_push = 1e-6;
-            s.warm_start_bound_frac = 1e-6;
-            s.warm_start_mult_bound_push = 1e-6;
-            s
+            crate::mmto_reference::warm_start_settings(self.config.tol)
         } else {
             IpmSettings::default()
         };
