@@ -104,9 +104,11 @@ fn plan(variant: PlannerVariant, input: &PlanningInput) -> (Plan, PlanDetails) {
         .cloned()
         .unwrap_or_else(|| panic!("no details"));
     println!(
-        "{} {:?}: {} it, {:.1} ms, J = {:.4}, viol {:.1e}; v_n {:?}, peak {:?}, K {:?}",
+        "{} {:?} (n = {}, m = {}): {} it, {:.1} ms, J = {:.4}, viol {:.1e}; v_n {:?}, peak {:?}, K {:?}",
         variant.name(),
         input.environment,
+        details.variables,
+        details.constraints,
         plan.stats.iterations,
         plan.stats.solve_ms,
         plan.stats.objective,
