@@ -124,6 +124,15 @@ fn bench(c: &mut Criterion) {
         let Ok(mut planner) = Planner::new(PlannerConfig::default(), PlannerVariant::Aware) else {
             continue;
         };
+        // First plan of a new planner: model compilation + cold solve.
+        group.bench_function(format!("{name}_new_planner_first_plan"), |b| {
+            b.iter(|| {
+                Planner::new(PlannerConfig::default(), PlannerVariant::Aware)
+                    .ok()
+                    .and_then(|mut p| p.plan(input).ok())
+                    .map(|p| p.stats.iterations)
+            })
+        });
         // Compile once; each measured plan is cold (reset) on the compiled model.
         let _ = planner.plan(input);
         group.bench_function(format!("{name}_cold"), |b| {
