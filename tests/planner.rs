@@ -263,7 +263,8 @@ fn warm_replan_after_4_ms_takes_fewer_iterations_than_cold() {
         // Reset makes the next plan cold again.
         planner.reset();
         let again = planner.plan(&next).unwrap_or_else(|e| panic!("{e}"));
-        assert!(!again.stats.warm);
+        assert!(!again.stats.warm && again.stats.converged);
+        assert_eq!(again.stats.iterations, cold.stats.iterations);
     }
 }
 

@@ -347,7 +347,12 @@ impl Planner {
             }
             None => {
                 compiled.nlp.start = guess::cold_guess(config, layout, &prep, input, &params);
-                let _ = compiled.solver.set_settings(cold_settings);
+                // A fresh solver: state kept from an earlier solve (e.g. its
+                // last regularisation) must not steer a cold start.
+                match IpmSolver::new(cold_settings) {
+                    Ok(solver) => compiled.solver = solver,
+                    Err(e) => return Err(PlannerError::Model(e.to_string())),
+                }
                 compiled.solver.solve(&mut compiled.nlp)
             }
         };
