@@ -258,13 +258,9 @@ impl Planner {
     }
 
     fn solver_settings(&self, warm: bool) -> IpmSettings {
+        // Warm: the reference's Ipopt warm-start options (μ₀ = 1e-3, pushes 1e-6).
         let mut s = if warm {
-            let mut s = IpmSettings::default();
-            s.warm_start_mu_init = 1e-3;
-            s.warm_start_bound_push = 1e-6;
-            s.warm_start_bound_frac = 1e-6;
-            s.warm_start_mult_bound_push = 1e-6;
-            s
+            crate::mmto_reference::warm_start_settings(self.config.tol)
         } else {
             IpmSettings::default()
         };
@@ -351,7 +347,12 @@ impl Planner {
             }
             None => {
                 compiled.nlp.start = guess::cold_guess(config, layout, &prep, input, &params);
-                let _ = compiled.solver.set_settings(cold_settings);
+                // A fresh solver: state kept from an earlier solve (e.g. its
+                // last regularisation) must not steer a cold start.
+                match IpmSolver::new(cold_settings) {
+                    Ok(solver) => compiled.solver = solver,
+                    Err(e) => return Err(PlannerError::Model(e.to_string())),
+                }
                 compiled.solver.solve(&mut compiled.nlp)
             }
         };
