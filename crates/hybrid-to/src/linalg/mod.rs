@@ -21,7 +21,7 @@
 //!   `K` whenever the factorisation exists, so the inertia correction of the
 //!   IPM reads it directly from `D`, as Ipopt does with MA27/MUMPS;
 //! - the IPM adds a static regularisation (`+ε` on the primal, `−ε` on the
-//!   dual diagonal, `ε = 1e-8`) and removes its effect by iterative
+//!   dual diagonal, `ε = 1e-9`) and removes its effect by iterative
 //!   refinement; the regularised matrix is quasi-definite whenever the
 //!   Hessian block is positive definite, so *any* symmetric order admits
 //!   1×1 pivots and plain AMD can be used on the whole matrix;

@@ -31,7 +31,11 @@ const DELTA_C_EXPONENT: f64 = 0.25;
 /// (hence little fill) can be used with static pivoting; iterative
 /// refinement against the unregularised matrix removes its effect on the
 /// solution.
-const STATIC_REGULARISATION: f64 = 1e-8;
+///
+/// 1e-9: at 1e-8 the catching planner's swing problem stalls at a dual
+/// error of 1e-3 (the refined solve is not accurate enough); at 1e-10 HS61
+/// ends in another local optimum.
+const STATIC_REGULARISATION: f64 = 1e-9;
 
 /// The outcome of a regularised factorisation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -288,6 +292,7 @@ impl Kkt {
         self.rhs_copy.copy_from_slice(rhs);
         self.factor.solve_in_place(rhs)?;
         let scale = 1.0 + self.rhs_copy.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let mut previous_worst = f64::INFINITY;
         for _ in 0..max_refinement {
             self.pattern
                 .symmetric_matvec(&self.values, rhs, &mut self.residual);
@@ -301,9 +306,12 @@ impl Kkt {
                 *r = b - (*r - static_part * rhs[i]);
                 worst = worst.max(r.abs());
             }
-            if worst <= 1e-14 * scale {
+            // Converged, or stagnating (refinement cannot do better than
+            // the conditioning allows).
+            if worst <= 1e-14 * scale || worst > 0.5 * previous_worst {
                 break;
             }
+            previous_worst = worst;
             self.correction.copy_from_slice(&self.residual);
             self.factor.solve_in_place(&mut self.correction)?;
             for (x, c) in rhs.iter_mut().zip(&self.correction) {

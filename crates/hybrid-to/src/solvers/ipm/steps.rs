@@ -7,6 +7,10 @@ use super::workspace::Workspace;
 use crate::linalg::LinSolveError;
 use crate::nlp::NlpDims;
 
+/// Iterative-refinement steps allowed per KKT solve (it stops early when
+/// converged or stagnating); enough to remove the static regularisation.
+const MAX_REFINEMENT: usize = 10;
+
 const NONE: usize = usize::MAX;
 
 /// `c(w)`: `g − g_target` on equality rows, `g − s` on inequality rows.
@@ -273,7 +277,7 @@ pub(crate) fn direction(
     for (d, c) in dir[nw..].iter_mut().zip(c_rhs) {
         *d = -c;
     }
-    ws.kkt.solve(dir, 2)?;
+    ws.kkt.solve(dir, MAX_REFINEMENT)?;
     bound_multiplier_steps(ws, mu, use_soc);
     Ok(())
 }
@@ -352,7 +356,7 @@ pub(crate) fn least_squares_multipliers(
         };
     }
     ws.dir[nw..].iter_mut().for_each(|v| *v = 0.0);
-    ws.kkt.solve(&mut ws.dir, 2)?;
+    ws.kkt.solve(&mut ws.dir, MAX_REFINEMENT)?;
     if norm_inf(&ws.dir[nw..]) <= max_abs {
         ws.y.copy_from_slice(&ws.dir[nw..]);
     }
