@@ -35,7 +35,9 @@ const DELTA_C_EXPONENT: f64 = 0.25;
 /// 1e-9: at 1e-8 the catching planner's swing problem stalls at a dual
 /// error of 1e-3 (the refined solve is not accurate enough); at 1e-10 HS61
 /// ends in another local optimum.
-const STATIC_REGULARISATION: f64 = 1e-9;
+pub(crate) const STATIC_REGULARISATION: f64 = 1e-9;
+/// Re-analyses allowed per factorisation to defer zero-diagonal nodes.
+const MAX_DEFERRALS: usize = 8;
 
 /// The outcome of a regularised factorisation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -59,6 +61,10 @@ pub(crate) struct Kkt {
     slack_slot: Vec<(usize, usize)>,
     factor: SimplicialLdlt,
     delta_w_last: f64,
+    /// Static regularisation in use (0: none, block-respecting order).
+    static_reg: f64,
+    /// Whether a zero pivot made the factor re-analyse with a deferred node.
+    deferred: bool,
     residual: Vec<f64>,
     correction: Vec<f64>,
     rhs_copy: Vec<f64>,
@@ -128,6 +134,8 @@ impl Kkt {
             slack_slot,
             factor,
             delta_w_last: 0.0,
+            static_reg: STATIC_REGULARISATION,
+            deferred: false,
             residual: vec![0.0; dim],
             correction: vec![0.0; dim],
             rhs_copy: vec![0.0; dim],
@@ -145,6 +153,29 @@ impl Kkt {
         self.delta_w_last = 0.0;
     }
 
+    /// Selects the static regularisation `static_reg` (≥ 0) and forgets
+    /// deferred pivots. With `static_reg > 0` the order is plain AMD; with
+    /// 0 every constraint row is eliminated after its variables (the
+    /// block-respecting order: safe without regularisation, but it fills
+    /// far more).
+    pub fn configure(&mut self, static_reg: f64) -> Result<(), LinSolveError> {
+        if static_reg == self.static_reg && !self.deferred {
+            return Ok(());
+        }
+        let dim = self.nw + self.m;
+        let mut classes = vec![NodeClass::Primal; dim];
+        if static_reg == 0.0 {
+            classes[self.nw..]
+                .iter_mut()
+                .for_each(|c| *c = NodeClass::Dual);
+        }
+        self.factor.set_node_classes(classes);
+        self.factor.analyse(&self.pattern)?;
+        self.static_reg = static_reg;
+        self.deferred = false;
+        Ok(())
+    }
+
     /// Writes the matrix for Hessian values `hess` (scaled by
     /// `hess_factor`), Jacobian values `jac`, diagonal `sigma` (length
     /// `nw`; fixed variables get 1) and the regularisations.
@@ -159,10 +190,10 @@ impl Kkt {
     ) {
         self.values.iter_mut().for_each(|v| *v = 0.0);
         for (i, s) in sigma.iter().enumerate().take(self.nw) {
-            self.values[i] = s + delta_w + STATIC_REGULARISATION;
+            self.values[i] = s + delta_w + self.static_reg;
         }
         for r in 0..self.m {
-            self.values[self.nw + r] = -delta_c - STATIC_REGULARISATION;
+            self.values[self.nw + r] = -delta_c - self.static_reg;
         }
         if hess_factor != 0.0 {
             for (&slot, &h) in self.hess_slot.iter().zip(hess) {
@@ -181,9 +212,24 @@ impl Kkt {
         }
     }
 
-    /// Factorises the assembled matrix once.
+    /// Factorises once; on a zero pivot at a primal node, defers that node
+    /// and re-analyses (a structural fix, kept until [`Self::configure`]).
     fn factor_once(&mut self) -> Result<Inertia, LinSolveError> {
-        self.factor.factor(&self.values)
+        let mut inertia = self.factor.factor(&self.values)?;
+        let mut deferrals = 0;
+        while inertia.zero > 0 && deferrals < MAX_DEFERRALS {
+            let Some(node) = self.factor.zero_pivot_node() else {
+                break;
+            };
+            if node >= self.nw || !self.factor.defer(node) {
+                break;
+            }
+            self.factor.analyse(&self.pattern)?;
+            self.deferred = true;
+            inertia = self.factor.factor(&self.values)?;
+            deferrals += 1;
+        }
+        Ok(inertia)
     }
 
     /// Factorises without regularisation (least-squares multipliers).
@@ -299,9 +345,9 @@ impl Kkt {
             let mut worst = 0.0f64;
             for (i, (r, b)) in self.residual.iter_mut().zip(&self.rhs_copy).enumerate() {
                 let static_part = if i < self.nw {
-                    STATIC_REGULARISATION
+                    self.static_reg
                 } else {
-                    -STATIC_REGULARISATION
+                    -self.static_reg
                 };
                 *r = b - (*r - static_part * rhs[i]);
                 worst = worst.max(r.abs());

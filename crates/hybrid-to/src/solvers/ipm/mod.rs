@@ -161,6 +161,10 @@ impl IpmSolver {
                 }
             },
         };
+        if let Err(e) = ws.kkt.configure(settings.kkt_static_regularisation) {
+            tracing::warn!(target: "hybrid_to::ipm", "KKT analysis failed: {e}");
+            return invalid_solution(&dims, start, t0, None);
+        }
         ws.eval_time = std::time::Duration::ZERO;
         ws.linear_time = std::time::Duration::ZERO;
         ws.log.clear();

@@ -99,6 +99,13 @@ pub struct IpmSettings {
     pub warm_start_bound_frac: f64,
     /// Warm start: smallest initial bound multiplier (default 1e-3).
     pub warm_start_mult_bound_push: f64,
+    /// Static regularisation of the KKT matrix (`+ε` primal, `−ε` dual
+    /// diagonal, removed by iterative refinement; default 1e-9). It lets the
+    /// factorisation use a plain AMD order, much sparser on trajectory
+    /// problems. 0 switches it off and eliminates each constraint row after
+    /// its variables instead: slower, but the solves are exact without
+    /// refinement, which some badly scaled problems need.
+    pub kkt_static_regularisation: f64,
     /// Warm start: initial `μ` (default 1e-4); the solver uses the smaller
     /// of this and the average complementarity of the pushed start.
     pub warm_start_mu_init: f64,
@@ -142,6 +149,7 @@ impl Default for IpmSettings {
             warm_start_bound_push: 1e-3,
             warm_start_bound_frac: 1e-3,
             warm_start_mult_bound_push: 1e-3,
+            kkt_static_regularisation: super::kkt::STATIC_REGULARISATION,
             warm_start_mu_init: 1e-4,
             max_hessian_perturbation: 1e40,
             print_iterations: false,
@@ -185,6 +193,13 @@ impl IpmSettings {
                     reason: "must be finite and > 0",
                 });
             }
+        }
+        let reg = self.kkt_static_regularisation;
+        if !(reg.is_finite() && (0.0..1.0).contains(&reg)) {
+            return Err(SettingsError {
+                name: "kkt_static_regularisation",
+                reason: "must be finite and in [0, 1)",
+            });
         }
         let unit_open = [
             ("bound_push", self.bound_push),
