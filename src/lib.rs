@@ -13,4 +13,5 @@ pub use iiwa_driver;
 pub use impact;
 
 pub mod mmto_reference;
+pub mod pipeline;
 pub mod plan;
