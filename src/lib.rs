@@ -16,5 +16,6 @@ pub mod commands;
 pub mod mmto_reference;
 pub mod pipeline;
 pub mod plan;
+pub mod planner;
 pub mod scenario;
 pub mod world;
