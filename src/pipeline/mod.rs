@@ -20,6 +20,10 @@
 //! - [`control`]: per-tick indirect force-control set points with the impedance
 //!   feed-forward and a dual-arm IK with the iiwa 14's joint limits, reporting the
 //!   joint-velocity ratio to the limits.
+//! - [`system`]: the closed loop with the simulated world (observe at 250 Hz, first
+//!   plan after 0.1 s, warm re-plans until contact, control at 1 kHz), its records,
+//!   `catch.json` and `commands.json`; joints go through a [`JointLink`] (directly,
+//!   or through FRI in the `catch_fri` example).
 //! - [`timeline`]: per-module timings and the `timing_ms` block of `catch.json`.
 //!
 //! # Limitations
@@ -33,6 +37,7 @@ mod error;
 pub mod layout;
 pub mod perception;
 pub mod report;
+pub mod system;
 pub mod timeline;
 
 pub use control::{
@@ -45,4 +50,7 @@ pub use perception::{
     facing_face_centres, nearest_knot, Perceived, Perception, PerceptionSettings, PerceptionTimings,
 };
 pub use report::CatchReport;
+pub use system::{
+    ArmRecord, CatchRun, CatchingSystem, DirectLink, JointLink, SystemSettings, TickRecord,
+};
 pub use timeline::{median, PlanEvent, Timeline, TimingMs};

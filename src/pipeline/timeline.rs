@@ -28,14 +28,16 @@ pub struct TimingMs {
     pub estimation: f64,
     /// Prediction and knot selection of the first plan.
     pub prediction: f64,
-    /// Contact selection (CD-SQP) of the first plan.
+    /// Contact selection (CD-SQP): the attempt that ran it, the first.
     pub contact_selection: f64,
-    /// The first (cold) MMTO solve.
+    /// The MMTO solve of the first successful plan (cold unless earlier attempts
+    /// failed).
     pub mmto: f64,
     /// Median dual-arm IK time per control tick.
     pub ik: f64,
     /// Latency of the first plan after the 0.1 s of data: estimation + prediction +
-    /// contact selection + MMTO.
+    /// contact selection + MMTO, summed over every attempt up to the first one that
+    /// succeeded.
     pub first_plan_total: f64,
 }
 
@@ -123,14 +125,20 @@ impl Timeline {
     #[must_use]
     pub fn timing_ms(&self) -> TimingMs {
         let ik = median(&self.ik_ms);
-        match self.first_plan() {
-            Some(p) => TimingMs {
+        let first = self.plans.iter().position(|p| p.succeeded);
+        match first.and_then(|i| Some((i, self.plans.get(i)?))) {
+            Some((i, p)) => TimingMs {
                 estimation: p.perception.estimation_ms,
                 prediction: p.perception.prediction_ms,
-                contact_selection: p.perception.contact_selection_ms,
+                contact_selection: self
+                    .plans
+                    .iter()
+                    .take(i + 1)
+                    .map(|a| a.perception.contact_selection_ms)
+                    .fold(0.0, f64::max),
                 mmto: p.mmto_ms,
                 ik,
-                first_plan_total: p.total_ms(),
+                first_plan_total: self.plans.iter().take(i + 1).map(PlanEvent::total_ms).sum(),
             },
             None => TimingMs {
                 ik,
@@ -199,5 +207,10 @@ mod tests {
         };
         assert_eq!(timeline.first_plan().map(|p| p.t), Some(0.104));
         assert_eq!(timeline.replan_count(), 0);
+        // The failed attempt's time counts in the latency; its CD-SQP is reported.
+        let timing = timeline.timing_ms();
+        assert_eq!(timing.mmto, 5.0);
+        assert_eq!(timing.contact_selection, 1.0);
+        assert!((timing.first_plan_total - (10.75 + 5.75)).abs() < 1e-12);
     }
 }

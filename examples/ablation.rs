@@ -1,0 +1,174 @@
+//! # Ablation: impact-aware vs impact-agnostic planning
+//!
+//! Randomised catches (initial conditions within the paper's ranges, noise seeds), each
+//! run with both planners on the same initial conditions and noise, judged by the
+//! simulated world (paper Sec. VII-B).
+//!
+//! ```text
+//! cargo run --release --example ablation -- [--scenario conveyor|swing|tumble|flying]
+//!     [--trials N] [--out DIR]
+//! ```
+//! Defaults: `swing`, 10 trials, `target/figures/ablation`. Writes `ablation.json`
+//! (`{"trials", "aware": {"success_rate", "median_peak_force_n"}, "agnostic": {...}}`,
+//! the peak force of a trial being the larger of the two arms' peaks) and
+//! `ablation.svg` (peak force per trial for both planners, caught filled, missed hollow).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, bail, Result};
+use impact_catching::pipeline::{median, CatchingSystem, SystemSettings};
+use impact_catching::planner::PlannerVariant;
+use impact_catching::scenario::Scenario;
+use plotters::prelude::*;
+use serde::Serialize;
+
+#[derive(Serialize)]
+struct VariantSummary {
+    success_rate: f64,
+    median_peak_force_n: f64,
+}
+
+#[derive(Serialize)]
+struct Ablation {
+    trials: usize,
+    aware: VariantSummary,
+    agnostic: VariantSummary,
+}
+
+/// One trial of one planner: (caught, peak force).
+type Trial = (bool, f64);
+
+fn summarise(trials: &[Trial]) -> VariantSummary {
+    let caught = trials.iter().filter(|t| t.0).count();
+    let peaks: Vec<f64> = trials.iter().map(|t| t.1).collect();
+    VariantSummary {
+        success_rate: if trials.is_empty() {
+            0.0
+        } else {
+            caught as f64 / trials.len() as f64
+        },
+        median_peak_force_n: median(&peaks),
+    }
+}
+
+fn main() -> Result<()> {
+    let mut scenario = Scenario::Swing;
+    let mut trials = 10usize;
+    let mut out = PathBuf::from("target/figures/ablation");
+    let mut it = std::env::args().skip(1);
+    while let Some(flag) = it.next() {
+        let mut value = || it.next().ok_or_else(|| anyhow!("{flag} needs a value"));
+        match flag.as_str() {
+            "--scenario" => {
+                scenario = value()?.parse().map_err(|e| anyhow!("--scenario: {e:?}"))?
+            }
+            "--trials" => trials = value()?.parse()?,
+            "--out" => out = value()?.into(),
+            other => bail!("unknown argument {other}"),
+        }
+    }
+    let mut results: [Vec<Trial>; 2] = [Vec::new(), Vec::new()];
+    let variants = [PlannerVariant::Aware, PlannerVariant::Agnostic];
+    for trial in 0..trials {
+        let seed = 1000 + trial as u64;
+        let setup = scenario.randomised(seed);
+        for (v, variant) in variants.iter().enumerate() {
+            let run =
+                CatchingSystem::new(&setup, *variant, seed, SystemSettings::default())?.run()?;
+            let peak = run.report.peak_force_n[0].max(run.report.peak_force_n[1]);
+            results[v].push((run.report.caught, peak));
+        }
+        println!(
+            "  trial {trial:3}: aware {} {:7.1} N | agnostic {} {:7.1} N",
+            if results[0][trial].0 {
+                "caught"
+            } else {
+                "missed"
+            },
+            results[0][trial].1,
+            if results[1][trial].0 {
+                "caught"
+            } else {
+                "missed"
+            },
+            results[1][trial].1,
+        );
+    }
+    let ablation = Ablation {
+        trials,
+        aware: summarise(&results[0]),
+        agnostic: summarise(&results[1]),
+    };
+    println!(
+        "ablation: scenario {}, {trials} randomised trials",
+        scenario.name()
+    );
+    for (name, s) in [("aware", &ablation.aware), ("agnostic", &ablation.agnostic)] {
+        println!(
+            "  {name:9} success {:5.1} %, median peak force {:7.1} N",
+            100.0 * s.success_rate,
+            s.median_peak_force_n
+        );
+    }
+    if ablation.agnostic.median_peak_force_n > 0.0 {
+        println!(
+            "  aware median peak is {:.0} % below agnostic",
+            100.0
+                * (1.0
+                    - ablation.aware.median_peak_force_n / ablation.agnostic.median_peak_force_n)
+        );
+    }
+    std::fs::create_dir_all(&out)?;
+    std::fs::write(
+        out.join("ablation.json"),
+        serde_json::to_string_pretty(&ablation)?,
+    )?;
+    plot(&out.join("ablation.svg"), scenario.name(), &results)?;
+    println!(
+        "  wrote ablation.json and ablation.svg to {}",
+        out.display()
+    );
+    Ok(())
+}
+
+fn plot(path: &Path, scenario: &str, results: &[Vec<Trial>; 2]) -> Result<()> {
+    let root = SVGBackend::new(path, (900, 420)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let n = results[0].len().max(1);
+    let f_max = results.iter().flatten().map(|t| t.1).fold(1.0, f64::max) * 1.1;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!("peak contact force per trial ({scenario})"),
+            ("sans-serif", 18),
+        )
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(50)
+        .build_cartesian_2d(-0.5..(n as f64 - 0.5), 0.0..f_max)?;
+    chart
+        .configure_mesh()
+        .x_desc("trial")
+        .y_desc("peak normal force [N]")
+        .draw()?;
+    for (v, (name, color)) in [("aware", BLUE), ("agnostic", RED)].into_iter().enumerate() {
+        let offset = if v == 0 { -0.15 } else { 0.15 };
+        chart
+            .draw_series(results[v].iter().enumerate().map(|(i, t)| {
+                let style = if t.0 {
+                    color.filled()
+                } else {
+                    color.stroke_width(2)
+                };
+                Circle::new((i as f64 + offset, t.1), 5, style)
+            }))?
+            .label(name)
+            .legend(move |(x, y)| Circle::new((x + 10, y), 5, color.filled()));
+    }
+    chart
+        .configure_series_labels()
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.8))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}

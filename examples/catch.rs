@@ -1,0 +1,335 @@
+//! # Catch
+//!
+//! The whole catching system of the paper's Fig. 3 on one scenario, judged by the
+//! simulated world: estimation, prediction, contact selection, impact-aware (or
+//! agnostic) MMTO with warm re-plans, indirect force control, dual-arm IK.
+//!
+//! ```text
+//! cargo run --release --example catch -- [--scenario conveyor|swing|tumble|flying]
+//!     [--planner aware|agnostic] [--seed N] [--randomise] [--out DIR]
+//! ```
+//! Defaults: `flying`, `aware`, seed 1, nominal initial conditions,
+//! `target/figures/catch`. Prints the timeline and the outcome; writes `catch.json`,
+//! `commands.json` (replayable by any simulator, format `impact-catching/commands/v1`)
+//! and SVG plots like the paper's Figs. 10-12, 15 and 18: `paths.svg` (object and pad
+//! paths, top and side views), `forces.svg` (normal contact forces per arm) and
+//! `stiffness.svg` (commanded stiffness per arm).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, bail, Context, Result};
+use impact_catching::pipeline::{CatchRun, CatchingSystem, SystemSettings};
+use impact_catching::planner::PlannerVariant;
+use impact_catching::scenario::Scenario;
+use impact_catching::world::LogSample;
+use plotters::prelude::*;
+
+struct Args {
+    scenario: Scenario,
+    planner: PlannerVariant,
+    seed: u64,
+    randomise: bool,
+    out: PathBuf,
+}
+
+fn parse_args() -> Result<Args> {
+    let mut a = Args {
+        scenario: Scenario::Flying,
+        planner: PlannerVariant::Aware,
+        seed: 1,
+        randomise: false,
+        out: PathBuf::from("target/figures/catch"),
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(flag) = it.next() {
+        let mut value = || it.next().ok_or_else(|| anyhow!("{flag} needs a value"));
+        match flag.as_str() {
+            "--scenario" => {
+                a.scenario = value()?.parse().map_err(|e| anyhow!("--scenario: {e:?}"))?
+            }
+            "--planner" => {
+                a.planner = match value()?.as_str() {
+                    "aware" => PlannerVariant::Aware,
+                    "agnostic" => PlannerVariant::Agnostic,
+                    other => bail!("--planner must be aware or agnostic, got {other}"),
+                }
+            }
+            "--seed" => a.seed = value()?.parse()?,
+            "--randomise" => a.randomise = true,
+            "--out" => a.out = value()?.into(),
+            other => bail!("unknown argument {other}"),
+        }
+    }
+    Ok(a)
+}
+
+fn main() -> Result<()> {
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
+        .with_writer(std::io::stderr)
+        .init();
+    let args = parse_args()?;
+    let setup = if args.randomise {
+        args.scenario.randomised(args.seed)
+    } else {
+        args.scenario.nominal()
+    };
+    let system = CatchingSystem::new(&setup, args.planner, args.seed, SystemSettings::default())?;
+    let run = system.run()?;
+    print_summary(&run);
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    std::fs::write(args.out.join("catch.json"), run.report.to_json()?)?;
+    match run.commands() {
+        Ok(commands) => commands.write(args.out.join("commands.json"))?,
+        Err(e) => println!("  no commands.json: {e}"),
+    }
+    plot_paths(&args.out.join("paths.svg"), &run)?;
+    plot_forces(&args.out.join("forces.svg"), &run)?;
+    plot_stiffness(&args.out.join("stiffness.svg"), &run)?;
+    println!(
+        "  wrote catch.json, commands.json, paths.svg, forces.svg, stiffness.svg to {}",
+        args.out.display()
+    );
+    Ok(())
+}
+
+fn print_summary(run: &CatchRun) {
+    let r = &run.report;
+    let t = &r.timing_ms;
+    println!("catch: scenario {}, planner {}", r.scenario, r.planner);
+    println!("  timeline (wall clock, ms)");
+    println!("    estimation (last EKF update)   {:8.3}", t.estimation);
+    println!("    prediction + knot selection    {:8.3}", t.prediction);
+    println!(
+        "    contact selection (CD-SQP)     {:8.3}",
+        t.contact_selection
+    );
+    println!("    MMTO (first, cold)             {:8.3}", t.mmto);
+    println!(
+        "    first plan total               {:8.3}",
+        t.first_plan_total
+    );
+    println!("    IK per 1 ms tick (median)      {:8.3}", t.ik);
+    println!(
+        "    re-plans {}  median {:.3} ms (MMTO alone {:.3} ms)",
+        r.replans,
+        r.replan_ms_median,
+        run.timeline.replan_mmto_ms_median()
+    );
+    if let Some(p) = run.timeline.first_plan() {
+        println!(
+            "  first plan at t = {:.3} s, planned contact at {:.3} s",
+            p.t,
+            p.contact_time.unwrap_or(f64::NAN)
+        );
+    }
+    match run.timeline.first_contact_t {
+        Some(tc) => println!("  first contact at t = {tc:.3} s"),
+        None => println!("  no contact"),
+    }
+    println!(
+        "  outcome: {}  peak forces {:.1} / {:.1} N, contact speed {:.2} m/s, final speed {:.3} m/s",
+        if r.caught { "CAUGHT" } else { "missed" },
+        r.peak_force_n[0],
+        r.peak_force_n[1],
+        r.contact_speed_m_s,
+        r.final_speed_m_s
+    );
+    if let Some(f) = &run.outcome.failure {
+        println!("  failure: {f:?}");
+    }
+    println!(
+        "  max joint-velocity ratio to the iiwa limits {:.3}",
+        r.max_joint_velocity_ratio
+    );
+}
+
+/// Reads one position out of a log sample.
+type Getter = fn(&LogSample) -> nalgebra::Vector3<f64>;
+
+fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    });
+    if lo.is_finite() && hi.is_finite() {
+        let pad = 0.05 * (hi - lo).max(0.1);
+        (lo - pad, hi + pad)
+    } else {
+        (0.0, 1.0)
+    }
+}
+
+/// Object and pad paths in two projections (x-y top view, y-z side view).
+fn plot_paths(path: &Path, run: &CatchRun) -> Result<()> {
+    let root = SVGBackend::new(path, (1200, 520)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let panels = root.split_evenly((1, 2));
+    let samples = &run.log.samples;
+    let views: [(&str, usize, usize); 2] = [("top view (x, y)", 0, 1), ("side view (y, z)", 1, 2)];
+    let contact_t = run.timeline.first_contact_t;
+    for (panel, (title, a, b)) in panels.iter().zip(views) {
+        let all = samples
+            .iter()
+            .flat_map(|s| [s.object.position, s.pads[0].position, s.pads[1].position]);
+        let (xa, xb) = bounds(all.clone().map(|p| p[a]));
+        let (ya, yb) = bounds(all.map(|p| p[b]));
+        let mut chart = ChartBuilder::on(panel)
+            .caption(
+                format!("{} / {}: {title}", run.report.scenario, run.report.planner),
+                ("sans-serif", 18),
+            )
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(50)
+            .build_cartesian_2d(xa..xb, ya..yb)?;
+        let axis = ["x [m]", "y [m]", "z [m]"];
+        chart
+            .configure_mesh()
+            .x_desc(axis[a])
+            .y_desc(axis[b])
+            .draw()?;
+        let series: [(&str, RGBColor, Getter); 3] = [
+            ("object CoM", BLACK, |s| s.object.position),
+            ("pad 0", RED, |s| s.pads[0].position),
+            ("pad 1", BLUE, |s| s.pads[1].position),
+        ];
+        for (name, color, get) in series {
+            chart
+                .draw_series(LineSeries::new(
+                    samples.iter().map(|s| {
+                        let p = get(s);
+                        (p[a], p[b])
+                    }),
+                    &color,
+                ))?
+                .label(name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+            if let Some(tc) = contact_t {
+                if let Some(s) = samples.iter().find(|s| s.t >= tc) {
+                    let p = get(s);
+                    chart.draw_series(std::iter::once(Circle::new(
+                        (p[a], p[b]),
+                        5,
+                        color.filled(),
+                    )))?;
+                }
+            }
+        }
+        chart
+            .configure_series_labels()
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.8))
+            .draw()?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// Normal contact force per arm (the paper's Figs. 12 and 15).
+fn plot_forces(path: &Path, run: &CatchRun) -> Result<()> {
+    let samples = &run.log.samples;
+    let root = SVGBackend::new(path, (900, 420)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let t_max = samples.last().map_or(1.0, |s| s.t).max(1e-3);
+    let f_max = samples
+        .iter()
+        .flat_map(|s| s.normal_force_n)
+        .fold(1.0, f64::max)
+        * 1.1;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!(
+                "normal contact forces ({} / {})",
+                run.report.scenario, run.report.planner
+            ),
+            ("sans-serif", 18),
+        )
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(50)
+        .build_cartesian_2d(0.0..t_max, 0.0..f_max)?;
+    chart
+        .configure_mesh()
+        .x_desc("t [s]")
+        .y_desc("normal force [N]")
+        .draw()?;
+    for (k, color) in [(0usize, RED), (1, BLUE)] {
+        chart
+            .draw_series(LineSeries::new(
+                samples.iter().map(|s| (s.t, s.normal_force_n[k])),
+                &color,
+            ))?
+            .label(format!(
+                "arm {k} (peak {:.0} N)",
+                run.report.peak_force_n[k]
+            ))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+        // The planned normal force, dashed: |F| of the plan at each tick.
+        chart.draw_series(
+            run.ticks
+                .iter()
+                .step_by(5)
+                .map(|tk| Circle::new((tk.t, tk.arms[k].planned_force.norm()), 1, color)),
+        )?;
+    }
+    chart
+        .configure_series_labels()
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.8))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+/// Commanded stiffness per arm (the paper's Fig. 18), mean over the three axes.
+fn plot_stiffness(path: &Path, run: &CatchRun) -> Result<()> {
+    let root = SVGBackend::new(path, (900, 420)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let t_max = run.ticks.last().map_or(1.0, |s| s.t).max(1e-3);
+    let k_max = run
+        .ticks
+        .iter()
+        .flat_map(|t| t.arms.map(|a| a.stiffness.mean()))
+        .fold(10.0, f64::max)
+        * 1.1;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!(
+                "commanded stiffness ({} / {})",
+                run.report.scenario, run.report.planner
+            ),
+            ("sans-serif", 18),
+        )
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..t_max, 0.0..k_max)?;
+    chart
+        .configure_mesh()
+        .x_desc("t [s]")
+        .y_desc("stiffness [N/m]")
+        .draw()?;
+    for (k, color) in [(0usize, RED), (1, BLUE)] {
+        chart
+            .draw_series(LineSeries::new(
+                run.ticks.iter().map(|t| (t.t, t.arms[k].stiffness.mean())),
+                &color,
+            ))?
+            .label(format!("arm {k}"))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+    }
+    if let Some(tc) = run.timeline.first_contact_t {
+        chart.draw_series(std::iter::once(PathElement::new(
+            vec![(tc, 0.0), (tc, k_max)],
+            BLACK.mix(0.5),
+        )))?;
+    }
+    chart
+        .configure_series_labels()
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.8))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}

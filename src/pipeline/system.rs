@@ -1,0 +1,583 @@
+//! The closed loop: world → perception → planner → control → world.
+//!
+//! Per control tick (`ControlSettings::dt_s`, 1 ms by default):
+//! 1. every `observe_period_s` (4 ms, 250 Hz) the world's motion capture gives a noisy
+//!    pose, fed to the EKF; once 0.1 s of data are in, the first plan is made, and then
+//!    every new estimate re-plans (warm-started by the planner) while the object
+//!    approaches: until first contact and while the planned contact is more than
+//!    `replan_cutoff_s` ahead;
+//! 2. the controller turns the newest plan into set points and joint commands;
+//! 3. the joints go to the robots through a [`JointLink`] (directly, or through FRI);
+//!    each pad is commanded to the forward kinematics of the joints the link reports,
+//!    with the commanded stiffness and damping;
+//! 4. the world advances by one tick (many fine steps) and its judge watches.
+//!
+//! The system makes the models agree before the run: the pads start where the
+//! scenario puts them, the controller's effective mass, stiffness clamp and damping
+//! ratio are the world's, and the planner's robot bases, workspace and pad radius are
+//! the layout's and the world's.
+
+use std::time::Instant;
+
+use iiwa_driver::JointVector;
+use nalgebra::Vector3;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::control::{ControlSettings, ControlTick, DualArmController};
+use super::error::{PipelineError, Result};
+use super::layout::{RobotLayout, JOINT2_HEIGHT_M};
+use super::perception::{Perception, PerceptionSettings};
+use super::report::CatchReport;
+use super::timeline::{PlanEvent, Timeline};
+use crate::commands::{CommandsContext, CommandsFile};
+use crate::plan::{ArmPlan, ContactChoice, ContactMode, Plan, PlanSample, PlanStats};
+use crate::planner::{Planner, PlannerConfig, PlannerVariant};
+use crate::scenario::ScenarioSetup;
+use crate::world::{Outcome, PadCommand, World, WorldConfig, WorldLog};
+
+/// Settings of a [`CatchingSystem`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub struct SystemSettings {
+    /// Motion-capture period (s). Default 0.004 (250 Hz).
+    pub observe_period_s: f64,
+    /// Re-plan on every new estimate before contact. Default true.
+    pub replan: bool,
+    /// No re-plan once the planned contact is closer than this (s). Default 0.03.
+    pub replan_cutoff_s: f64,
+    /// Run length (s); `None`: the scenario's duration. Default `None`.
+    pub duration_s: Option<f64>,
+    /// Stiffness holding the pads before the first plan (N/m). Default 2000.
+    pub hold_stiffness_n_m: f64,
+    /// Perception settings.
+    pub perception: PerceptionSettings,
+    /// Control settings (mass, stiffness clamp and damping ratio are overwritten by the
+    /// world's).
+    pub control: ControlSettings,
+    /// Planner configuration (bases, workspace and pad radius are overwritten by the
+    /// layout's and the world's).
+    pub planner: PlannerConfig,
+    /// The world (the judge). Default `WorldConfig::default()`.
+    pub world: WorldConfig,
+    /// Robot layout (pad start positions are overwritten by the scenario's).
+    pub layout: RobotLayout,
+}
+
+impl Default for SystemSettings {
+    fn default() -> Self {
+        Self {
+            observe_period_s: 0.004,
+            replan: true,
+            replan_cutoff_s: 0.03,
+            duration_s: None,
+            hold_stiffness_n_m: 2000.0,
+            perception: PerceptionSettings::default(),
+            control: ControlSettings::default(),
+            planner: PlannerConfig::default(),
+            world: WorldConfig::default(),
+            layout: RobotLayout::default(),
+        }
+    }
+}
+
+impl SystemSettings {
+    /// Checks the loop's own fields (the parts are validated when built).
+    ///
+    /// # Errors
+    /// [`PipelineError::InvalidSetting`] naming the bad field.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.observe_period_s.is_finite() && self.observe_period_s > 0.0) {
+            return Err(PipelineError::setting(
+                "observe_period_s",
+                "must be positive",
+            ));
+        }
+        if !(self.replan_cutoff_s.is_finite() && self.replan_cutoff_s >= 0.0) {
+            return Err(PipelineError::setting("replan_cutoff_s", "must be >= 0"));
+        }
+        if let Some(d) = self.duration_s {
+            if !(d.is_finite() && d > 0.0) {
+                return Err(PipelineError::setting("duration_s", "must be positive"));
+            }
+        }
+        if !(self.hold_stiffness_n_m.is_finite() && self.hold_stiffness_n_m > 0.0) {
+            return Err(PipelineError::setting(
+                "hold_stiffness_n_m",
+                "must be positive",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Carries the joint commands to the robots and returns the joint positions they
+/// report (the pads are driven to the forward kinematics of those).
+pub trait JointLink {
+    /// Sends `commands` (arm 0, arm 1; rad) for the tick at `t` (s) and returns the
+    /// joint positions the robots report.
+    ///
+    /// # Errors
+    /// Whatever the transport reports.
+    fn exchange(&mut self, t: f64, commands: &[JointVector; 2]) -> Result<[JointVector; 2]>;
+}
+
+/// The robots take the commanded joints exactly (the simulated world's default).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct DirectLink;
+
+impl JointLink for DirectLink {
+    fn exchange(&mut self, _t: f64, commands: &[JointVector; 2]) -> Result<[JointVector; 2]> {
+        Ok(*commands)
+    }
+}
+
+/// One arm's command as recorded for `commands.json` and the plots.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ArmRecord {
+    /// Plan mode.
+    pub mode: ContactMode,
+    /// Desired set point `x_d` (m).
+    pub desired: Vector3<f64>,
+    /// Set point sent to the pad: FK of the reported joints (m).
+    pub setpoint: Vector3<f64>,
+    /// Commanded stiffness (N/m).
+    pub stiffness: Vector3<f64>,
+    /// Commanded damping (N s/m).
+    pub damping: Vector3<f64>,
+    /// Planned pad position (m).
+    pub planned_position: Vector3<f64>,
+    /// Planned force on the object (N).
+    pub planned_force: Vector3<f64>,
+}
+
+/// One control tick as recorded.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TickRecord {
+    /// Time (s).
+    pub t: f64,
+    /// Arm 0, arm 1.
+    pub arms: [ArmRecord; 2],
+}
+
+/// Everything a finished catch produced.
+#[derive(Debug, Clone)]
+pub struct CatchRun {
+    /// The `catch.json` summary.
+    pub report: CatchReport,
+    /// The judge's verdict.
+    pub outcome: Outcome,
+    /// Module timings.
+    pub timeline: Timeline,
+    /// The world's log (object, pads, forces, set points, stiffness).
+    pub log: WorldLog,
+    /// The first plan.
+    pub first_plan: Option<Plan>,
+    /// The last plan followed.
+    pub final_plan: Option<Plan>,
+    /// Commands per tick.
+    pub ticks: Vec<TickRecord>,
+    /// Contacts chosen by perception (body frame).
+    pub contacts: Vec<ContactChoice>,
+    /// The settings used (after the system's alignment).
+    pub settings: SystemSettings,
+    /// The scenario run.
+    pub setup: ScenarioSetup,
+}
+
+impl CatchRun {
+    /// The `commands.json` of this run: one sample per control tick with the set point
+    /// the pads were sent, the commanded stiffness and damping, the plan's mode,
+    /// position and force at that tick.
+    ///
+    /// # Errors
+    /// [`PipelineError::InvalidInput`] when the run made no plan or the file is invalid.
+    pub fn commands(&self) -> Result<CommandsFile> {
+        let plan = self
+            .final_plan
+            .as_ref()
+            .ok_or_else(|| PipelineError::input("run", "no plan was made"))?;
+        let mut setpoints = [Vec::new(), Vec::new()];
+        let arms: Vec<ArmPlan> = (0..2)
+            .map(|k| {
+                let samples = self
+                    .ticks
+                    .iter()
+                    .map(|tick| {
+                        let a = &tick.arms[k];
+                        setpoints[k].push(a.setpoint);
+                        PlanSample {
+                            t: tick.t,
+                            mode: a.mode,
+                            position: a.planned_position,
+                            velocity: Vector3::zeros(),
+                            acceleration: Vector3::zeros(),
+                            force: a.planned_force,
+                            stiffness: a.stiffness,
+                        }
+                    })
+                    .collect();
+                let contact = self.contacts.get(k);
+                ArmPlan {
+                    contact_point_body: contact.map_or_else(Vector3::zeros, |c| c.point_body),
+                    contact_normal_body: contact.map_or_else(Vector3::zeros, |c| c.normal_body),
+                    samples,
+                }
+            })
+            .collect();
+        let record = Plan {
+            contact_time: plan.contact_time,
+            arms,
+            object: Vec::new(),
+            stats: PlanStats::default(),
+        };
+        let init = &self.setup.init;
+        let ctx = CommandsContext {
+            t0: 0.0,
+            dt_s: self.settings.control.dt_s,
+            initial_state: init.object_state,
+            body: init.body.clone(),
+            environment: init.environment,
+            world: self.settings.world.clone(),
+            pads: init.pads,
+            arm_names: ["arm0".to_owned(), "arm1".to_owned()],
+        };
+        CommandsFile::from_plan(&record, &ctx, &setpoints)
+            .map_err(|e| PipelineError::input("commands", e.to_string()))
+    }
+}
+
+/// The catching system for one scenario run.
+pub struct CatchingSystem<L: JointLink = DirectLink> {
+    settings: SystemSettings,
+    setup: ScenarioSetup,
+    variant: PlannerVariant,
+    world: World,
+    perception: Perception,
+    planner: Planner,
+    controller: DualArmController,
+    link: L,
+    rng: ChaCha8Rng,
+    plan: Option<Plan>,
+    first_plan: Option<Plan>,
+    timeline: Timeline,
+    ticks: Vec<TickRecord>,
+    next_observation: f64,
+    duration: f64,
+    in_contact: bool,
+}
+
+impl std::fmt::Debug for CatchingSystem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CatchingSystem")
+            .field("scenario", &self.setup.scenario.name())
+            .field("variant", &self.variant)
+            .field("t", &self.world.time())
+            .field("planned", &self.plan.is_some())
+            .finish()
+    }
+}
+
+impl CatchingSystem<DirectLink> {
+    /// A system for `setup` with the planner `variant`, noise seed `seed`, the robots
+    /// taking the commanded joints directly.
+    ///
+    /// # Errors
+    /// Invalid settings, or a part that cannot be built.
+    pub fn new(
+        setup: &ScenarioSetup,
+        variant: PlannerVariant,
+        seed: u64,
+        settings: SystemSettings,
+    ) -> Result<Self> {
+        Self::with_link(setup, variant, seed, settings, DirectLink)
+    }
+}
+
+impl<L: JointLink> CatchingSystem<L> {
+    /// As [`CatchingSystem::new`], with the joints going through `link`.
+    ///
+    /// # Errors
+    /// Invalid settings, or a part that cannot be built.
+    pub fn with_link(
+        setup: &ScenarioSetup,
+        variant: PlannerVariant,
+        seed: u64,
+        mut settings: SystemSettings,
+        link: L,
+    ) -> Result<Self> {
+        settings.validate()?;
+        settings.layout.pad_start = setup.init.pads.map(|p| p.position);
+        settings.control.effective_mass_kg = settings.world.pad_mass_kg;
+        settings.control.max_stiffness_n_m = settings.world.max_stiffness_n_m;
+        settings.control.damping_ratio = settings.world.default_damping_ratio;
+        settings.planner.robot_bases = settings.layout.bases.map(|b| b.translation.vector);
+        settings.planner.joint2_height = JOINT2_HEIGHT_M;
+        settings.planner.workspace_radius = settings.layout.workspace_radius_m;
+        settings.planner.pad_radius = settings.world.pad_radius_m;
+        let world = World::new(settings.world.clone(), setup.init.clone())
+            .map_err(|e| PipelineError::input("world", e.to_string()))?;
+        let perception = Perception::new(
+            &setup.init.body,
+            &setup.init.environment,
+            &settings.layout,
+            settings.perception,
+        )?;
+        let planner = Planner::new(settings.planner.clone(), variant)
+            .map_err(|e| PipelineError::input("planner", e.to_string()))?;
+        let controller = DualArmController::new(&settings.layout, settings.control)?;
+        let duration = settings.duration_s.unwrap_or(setup.duration_s);
+        Ok(Self {
+            setup: setup.clone(),
+            variant,
+            world,
+            perception,
+            planner,
+            controller,
+            link,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            plan: None,
+            first_plan: None,
+            timeline: Timeline::default(),
+            ticks: Vec::new(),
+            next_observation: 0.0,
+            duration,
+            in_contact: false,
+            settings,
+        })
+    }
+
+    /// The settings after alignment with the world and layout.
+    #[must_use]
+    pub fn settings(&self) -> &SystemSettings {
+        &self.settings
+    }
+
+    /// The world.
+    #[must_use]
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// The plan being followed.
+    #[must_use]
+    pub fn plan(&self) -> Option<&Plan> {
+        self.plan.as_ref()
+    }
+
+    /// The timeline so far.
+    #[must_use]
+    pub fn timeline(&self) -> &Timeline {
+        &self.timeline
+    }
+
+    /// The controller.
+    #[must_use]
+    pub fn controller(&self) -> &DualArmController {
+        &self.controller
+    }
+
+    /// Whether the run has reached its duration.
+    #[must_use]
+    pub fn is_finished(&self) -> bool {
+        self.world.time() >= self.duration - 1e-9
+    }
+
+    /// One control tick (see the module docs).
+    ///
+    /// # Errors
+    /// Estimation, control, link or world errors. A planner error or a solve that did
+    /// not converge is not an error: it is recorded and the previous plan kept.
+    pub fn step(&mut self) -> Result<ControlTick> {
+        let t = self.world.time();
+        let dt = self.settings.control.dt_s;
+        if t + 1e-9 >= self.next_observation {
+            self.next_observation += self.settings.observe_period_s;
+            self.observe_and_plan()?;
+        }
+        let tick = match &self.plan {
+            Some(plan) => self.controller.tick(plan, t)?,
+            None => {
+                let mut hold = self.controller.hold_setpoints(t);
+                for h in &mut hold {
+                    h.stiffness = Vector3::repeat(self.settings.hold_stiffness_n_m);
+                    h.damping = h.stiffness.map(|k| {
+                        2.0 * self.settings.control.damping_ratio
+                            * (self.settings.control.effective_mass_kg * k).sqrt()
+                    });
+                }
+                let next = hold.map(|h| h.position);
+                self.controller.track(t, hold, next)?
+            }
+        };
+        self.timeline.ik_ms.push(tick.ik_ms);
+        let commands = [tick.arms[0].q_command, tick.arms[1].q_command];
+        let reported = self.link.exchange(t, &commands)?;
+        let mut arms = [None; 2];
+        for (k, (arm, q)) in tick.arms.iter().zip(&reported).enumerate() {
+            let kinematics = &self.controller.arms()[k];
+            let setpoint = kinematics
+                .pose(q, iiwa_driver::kinematics::EndFrame::Tool)
+                .translation
+                .vector;
+            self.world
+                .set_command(
+                    k,
+                    PadCommand {
+                        setpoint,
+                        stiffness: arm.setpoint.stiffness,
+                        damping: Some(arm.setpoint.damping),
+                    },
+                )
+                .map_err(|e| PipelineError::input("pad command", e.to_string()))?;
+            arms[k] = Some(ArmRecord {
+                mode: arm.setpoint.mode,
+                desired: arm.setpoint.position,
+                setpoint,
+                stiffness: arm.setpoint.stiffness,
+                damping: arm.setpoint.damping,
+                planned_position: arm.setpoint.planned_position,
+                planned_force: arm.setpoint.planned_force,
+            });
+        }
+        if let [Some(a0), Some(a1)] = arms {
+            self.ticks.push(TickRecord { t, arms: [a0, a1] });
+        }
+        self.world
+            .advance_to(t + dt)
+            .map_err(|e| PipelineError::input("world", e.to_string()))?;
+        if !self.in_contact {
+            let threshold = self.settings.world.contact_force_threshold_n;
+            let touching = (0..2).any(|k| self.world.normal_force(k).is_ok_and(|f| f > threshold));
+            if touching {
+                self.in_contact = true;
+                self.timeline.first_contact_t = Some(self.world.time());
+            }
+        }
+        Ok(tick)
+    }
+
+    /// Observes, and plans or re-plans when due.
+    fn observe_and_plan(&mut self) -> Result<()> {
+        let measurement = self.world.observe(&mut self.rng);
+        self.timeline
+            .first_measurement_t
+            .get_or_insert(measurement.t);
+        self.perception.observe(&measurement)?;
+        self.timeline
+            .estimation_ms
+            .push(self.perception.last_update_ms());
+        if !self.perception.is_ready() || self.in_contact {
+            return Ok(());
+        }
+        if let Some(plan) = &self.plan {
+            let too_close = plan.contact_time - measurement.t < self.settings.replan_cutoff_s;
+            if !self.settings.replan || too_close {
+                return Ok(());
+            }
+        }
+        let starts: Vec<_> = (0..2)
+            .filter_map(|k| self.world.pad_state(k).ok())
+            .map(|p| crate::plan::ArmStart {
+                position: p.position,
+                velocity: p.velocity,
+            })
+            .collect();
+        let perceived = self.perception.perceive(&starts)?;
+        let start = Instant::now();
+        let result = self.planner.plan(&perceived.input);
+        let mmto_ms = start.elapsed().as_secs_f64() * 1e3;
+        let accepted = match result {
+            Ok(plan) if plan.stats.converged => Some(plan),
+            Ok(plan) => {
+                tracing::debug!(
+                    t = measurement.t,
+                    iterations = plan.stats.iterations,
+                    violation = plan.stats.violation,
+                    "plan did not converge: kept the previous one"
+                );
+                None
+            }
+            Err(e) => {
+                tracing::debug!(t = measurement.t, error = %e, "planner error: kept the previous plan");
+                None
+            }
+        };
+        self.timeline.plans.push(PlanEvent {
+            t: perceived.input.t0,
+            perception: perceived.timings,
+            mmto_ms,
+            warm: accepted.as_ref().is_some_and(|p| p.stats.warm),
+            succeeded: accepted.is_some(),
+            contact_time: accepted.as_ref().map(|p| p.contact_time),
+        });
+        if let Some(plan) = accepted {
+            if self.first_plan.is_none() {
+                self.first_plan = Some(plan.clone());
+            }
+            self.plan = Some(plan);
+        }
+        Ok(())
+    }
+
+    /// Runs to the end and collects the results.
+    ///
+    /// # Errors
+    /// As [`Self::step`].
+    pub fn run(self) -> Result<CatchRun> {
+        Ok(self.run_with_link()?.0)
+    }
+
+    /// As [`Self::run`], also handing the link back (e.g. for its statistics).
+    ///
+    /// # Errors
+    /// As [`Self::step`].
+    pub fn run_with_link(mut self) -> Result<(CatchRun, L)> {
+        while !self.is_finished() {
+            self.step()?;
+        }
+        Ok(self.finish_with_link())
+    }
+
+    /// The results so far.
+    #[must_use]
+    pub fn finish(self) -> CatchRun {
+        self.finish_with_link().0
+    }
+
+    /// The results so far and the link.
+    #[must_use]
+    pub fn finish_with_link(mut self) -> (CatchRun, L) {
+        let outcome = self.world.outcome();
+        let report = CatchReport {
+            scenario: self.setup.scenario.name().to_owned(),
+            planner: self.variant.name().to_owned(),
+            caught: outcome.caught,
+            peak_force_n: outcome.peak_force_n,
+            final_speed_m_s: outcome.final_speed_m_s,
+            contact_speed_m_s: outcome.contact_speed_m_s,
+            timing_ms: self.timeline.timing_ms(),
+            replans: self.timeline.replan_count(),
+            replan_ms_median: self.timeline.replan_ms_median(),
+            max_joint_velocity_ratio: self.controller.max_velocity_ratio(),
+        };
+        let run = CatchRun {
+            report,
+            outcome,
+            log: self.world.take_log(),
+            timeline: self.timeline,
+            first_plan: self.first_plan,
+            final_plan: self.plan,
+            ticks: self.ticks,
+            contacts: self
+                .perception
+                .contacts()
+                .map(<[_]>::to_vec)
+                .unwrap_or_default(),
+            settings: self.settings,
+            setup: self.setup,
+        };
+        (run, self.link)
+    }
+}
