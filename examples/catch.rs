@@ -226,102 +226,47 @@ fn plot_paths(path: &Path, run: &CatchRun) -> Result<()> {
     Ok(())
 }
 
-/// Normal contact force per arm (the paper's Figs. 12 and 15).
-fn plot_forces(path: &Path, run: &CatchRun) -> Result<()> {
-    let samples = &run.log.samples;
-    let root = SVGBackend::new(path, (900, 420)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let t_max = samples.last().map_or(1.0, |s| s.t).max(1e-3);
-    let f_max = samples
-        .iter()
-        .flat_map(|s| s.normal_force_n)
-        .fold(1.0, f64::max)
-        * 1.1;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!(
-                "normal contact forces ({} / {})",
-                run.report.scenario, run.report.planner
-            ),
-            ("sans-serif", 18),
-        )
-        .margin(10)
-        .x_label_area_size(35)
-        .y_label_area_size(50)
-        .build_cartesian_2d(0.0..t_max, 0.0..f_max)?;
-    chart
-        .configure_mesh()
-        .x_desc("t [s]")
-        .y_desc("normal force [N]")
-        .draw()?;
-    for (k, color) in [(0usize, RED), (1, BLUE)] {
-        chart
-            .draw_series(LineSeries::new(
-                samples.iter().map(|s| (s.t, s.normal_force_n[k])),
-                &color,
-            ))?
-            .label(format!(
-                "arm {k} (peak {:.0} N)",
-                run.report.peak_force_n[k]
-            ))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
-        // The planned normal force, dashed: |F| of the plan at each tick.
-        chart.draw_series(
-            run.ticks
-                .iter()
-                .step_by(5)
-                .map(|tk| Circle::new((tk.t, tk.arms[k].planned_force.norm()), 1, color)),
-        )?;
-    }
-    chart
-        .configure_series_labels()
-        .border_style(BLACK)
-        .background_style(WHITE.mix(0.8))
-        .draw()?;
-    root.present()?;
-    Ok(())
+/// One time series of a time plot: label, colour, points.
+struct Series {
+    label: String,
+    color: RGBColor,
+    points: Vec<(f64, f64)>,
 }
 
-/// Commanded stiffness per arm (the paper's Fig. 18), mean over the three axes.
-fn plot_stiffness(path: &Path, run: &CatchRun) -> Result<()> {
+/// A time plot of `series` with an optional vertical marker at `marker` (s).
+fn time_plot(
+    path: &Path,
+    title: &str,
+    y_desc: &str,
+    series: &[Series],
+    marker: Option<f64>,
+) -> Result<()> {
     let root = SVGBackend::new(path, (900, 420)).into_drawing_area();
     root.fill(&WHITE)?;
-    let t_max = run.ticks.last().map_or(1.0, |s| s.t).max(1e-3);
-    let k_max = run
-        .ticks
-        .iter()
-        .flat_map(|t| t.arms.map(|a| a.stiffness.mean()))
-        .fold(10.0, f64::max)
-        * 1.1;
+    let points = || series.iter().flat_map(|s| s.points.iter());
+    let t_max = points().map(|p| p.0).fold(1e-3, f64::max);
+    let y_max = points().map(|p| p.1).fold(1.0, f64::max) * 1.1;
     let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!(
-                "commanded stiffness ({} / {})",
-                run.report.scenario, run.report.planner
-            ),
-            ("sans-serif", 18),
-        )
+        .caption(title, ("sans-serif", 18))
         .margin(10)
         .x_label_area_size(35)
         .y_label_area_size(60)
-        .build_cartesian_2d(0.0..t_max, 0.0..k_max)?;
+        .build_cartesian_2d(0.0..t_max, 0.0..y_max)?;
     chart
         .configure_mesh()
         .x_desc("t [s]")
-        .y_desc("stiffness [N/m]")
+        .y_desc(y_desc)
         .draw()?;
-    for (k, color) in [(0usize, RED), (1, BLUE)] {
+    for s in series {
+        let color = s.color;
         chart
-            .draw_series(LineSeries::new(
-                run.ticks.iter().map(|t| (t.t, t.arms[k].stiffness.mean())),
-                &color,
-            ))?
-            .label(format!("arm {k}"))
+            .draw_series(LineSeries::new(s.points.iter().copied(), &color))?
+            .label(s.label.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
     }
-    if let Some(tc) = run.timeline.first_contact_t {
+    if let Some(t) = marker {
         chart.draw_series(std::iter::once(PathElement::new(
-            vec![(tc, 0.0), (tc, k_max)],
+            vec![(t, 0.0), (t, y_max)],
             BLACK.mix(0.5),
         )))?;
     }
@@ -332,4 +277,69 @@ fn plot_stiffness(path: &Path, run: &CatchRun) -> Result<()> {
         .draw()?;
     root.present()?;
     Ok(())
+}
+
+/// Normal contact force per arm (the paper's Figs. 12 and 15), measured (solid) and
+/// planned (|F| of the plan, light), first contact marked.
+fn plot_forces(path: &Path, run: &CatchRun) -> Result<()> {
+    let mut series = Vec::new();
+    for (k, color) in [(0usize, RED), (1, BLUE)] {
+        series.push(Series {
+            label: format!("arm {k} (peak {:.0} N)", run.report.peak_force_n[k]),
+            color,
+            points: run
+                .log
+                .samples
+                .iter()
+                .map(|s| (s.t, s.normal_force_n[k]))
+                .collect(),
+        });
+        series.push(Series {
+            label: format!("arm {k} planned |F|"),
+            color: RGBColor(color.0 / 2 + 127, color.1 / 2 + 127, color.2 / 2 + 127),
+            points: run
+                .ticks
+                .iter()
+                .map(|t| (t.t, t.arms[k].planned_force.norm()))
+                .collect(),
+        });
+    }
+    let title = format!(
+        "normal contact forces ({} / {})",
+        run.report.scenario, run.report.planner
+    );
+    time_plot(
+        path,
+        &title,
+        "force [N]",
+        &series,
+        run.timeline.first_contact_t,
+    )
+}
+
+/// Commanded stiffness per arm (the paper's Fig. 18), mean over the three axes.
+fn plot_stiffness(path: &Path, run: &CatchRun) -> Result<()> {
+    let series: Vec<Series> = [(0usize, RED), (1, BLUE)]
+        .into_iter()
+        .map(|(k, color)| Series {
+            label: format!("arm {k}"),
+            color,
+            points: run
+                .ticks
+                .iter()
+                .map(|t| (t.t, t.arms[k].stiffness.mean()))
+                .collect(),
+        })
+        .collect();
+    let title = format!(
+        "commanded stiffness ({} / {})",
+        run.report.scenario, run.report.planner
+    );
+    time_plot(
+        path,
+        &title,
+        "stiffness [N/m]",
+        &series,
+        run.timeline.first_contact_t,
+    )
 }
