@@ -80,15 +80,21 @@ fn main() -> Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     std::fs::write(args.out.join("catch.json"), run.report.to_json()?)?;
-    match run.commands() {
-        Ok(commands) => commands.write(args.out.join("commands.json"))?,
-        Err(e) => println!("  no commands.json: {e}"),
-    }
+    let commands = match run.commands() {
+        Ok(commands) => {
+            commands.write(args.out.join("commands.json"))?;
+            "commands.json, "
+        }
+        Err(e) => {
+            println!("  no commands.json: {e}");
+            ""
+        }
+    };
     plot_paths(&args.out.join("paths.svg"), &run)?;
     plot_forces(&args.out.join("forces.svg"), &run)?;
     plot_stiffness(&args.out.join("stiffness.svg"), &run)?;
     println!(
-        "  wrote catch.json, commands.json, paths.svg, forces.svg, stiffness.svg to {}",
+        "  wrote catch.json, {commands}paths.svg, forces.svg, stiffness.svg to {}",
         args.out.display()
     );
     Ok(())
