@@ -104,9 +104,11 @@ fn plan(variant: PlannerVariant, input: &PlanningInput) -> (Plan, PlanDetails) {
         .cloned()
         .unwrap_or_else(|| panic!("no details"));
     println!(
-        "{} {:?}: {} it, {:.1} ms, J = {:.4}, viol {:.1e}; v_n {:?}, peak {:?}, K {:?}",
+        "{} {:?} (n = {}, m = {}): {} it, {:.1} ms, J = {:.4}, viol {:.1e}; v_n {:?}, peak {:?}, K {:?}",
         variant.name(),
         input.environment,
+        details.variables,
+        details.constraints,
         plan.stats.iterations,
         plan.stats.solve_ms,
         plan.stats.objective,
@@ -261,7 +263,8 @@ fn warm_replan_after_4_ms_takes_fewer_iterations_than_cold() {
         // Reset makes the next plan cold again.
         planner.reset();
         let again = planner.plan(&next).unwrap_or_else(|e| panic!("{e}"));
-        assert!(!again.stats.warm);
+        assert!(!again.stats.warm && again.stats.converged);
+        assert_eq!(again.stats.iterations, cold.stats.iterations);
     }
 }
 

@@ -204,7 +204,7 @@ fn indirect_force_set_point_gives_the_commanded_force() {
 
 /// Peak contact force of a box hitting an impedance-held pad at 2 m/s converges as the step
 /// shrinks: 0.2 ms vs 0.1 ms vs 0.05 ms, monotonically and at first order (the difference
-/// halves with the step; measured 2345, 2250, 2210 N, limit ~2172 N).
+/// halves with the step; measured 2262, 2209, 2185 N, Richardson limit ~2161 N).
 #[test]
 fn contact_peak_force_converges_with_the_step() {
     let peak = |dt: f64| {
@@ -229,6 +229,7 @@ fn contact_peak_force_converges_with_the_step() {
     };
     let (coarse, mid, fine) = (peak(2e-4), peak(1e-4), peak(5e-5));
     let (d1, d2) = ((coarse - mid).abs(), (mid - fine).abs());
+    println!("peak force at 0.2 / 0.1 / 0.05 ms: {coarse:.1} / {mid:.1} / {fine:.1} N");
     assert!(
         fine > 1000.0,
         "a 2 m/s impact on a stiff pad peaks above 1 kN: {fine}"
@@ -460,8 +461,6 @@ fn passive_collision(speed: f64, angle: f64, yaw: f64, offset: f64) -> (f64, f64
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 16, ..ProptestConfig::default() })]
-
     /// A free pad (zero stiffness, at rest) hit by the box never creates kinetic energy.
     #[test]
     fn passive_collision_never_creates_energy(
@@ -473,4 +472,36 @@ proptest! {
         let (before, after) = passive_collision(speed, angle, yaw, offset);
         prop_assert!(after <= before * (1.0 + 1e-9), "{before} J -> {after} J");
     }
+}
+
+/// A scripted grasp on the conveyor: when the box reaches the pads they squeeze it with
+/// 80 N each and hold their y position. The box stops in the world frame while the belt
+/// slides under it (friction 2 x 40 N > 21 N of belt drag): caught when judged in the
+/// world frame, not stopped under the belt-relative rule.
+#[test]
+fn conveyor_grasp_is_judged_in_the_configured_frame() {
+    let run = |relative_to_belt: bool| {
+        let setup = Scenario::Conveyor.nominal();
+        let mut config = WorldConfig::default();
+        config.judge_relative_to_belt = relative_to_belt;
+        let surface = 0.275 + config.pad_radius_m;
+        let mut w = World::new(config, setup.init).unwrap();
+        while w.object_state().position.y > 0.62 {
+            w.advance(1e-3).unwrap();
+        }
+        let z = w.object_state().position.z;
+        for (arm, side) in [1.0, -1.0].into_iter().enumerate() {
+            let setpoint = Vector3::new(side * (surface - 0.04), 0.6, z);
+            w.set_command(arm, PadCommand::hold(setpoint, 2000.0))
+                .unwrap();
+        }
+        w.advance(2.0).unwrap();
+        (w.outcome(), w.object_state().linear_velocity.norm())
+    };
+    let (world_frame, speed) = run(false);
+    assert!(speed < 0.01, "held still: {speed} m/s");
+    assert!(world_frame.caught, "{world_frame:?}");
+    let (belt_frame, _) = run(true);
+    assert_eq!(belt_frame.failure, Some(Failure::NotStopped));
+    assert!((belt_frame.final_speed_m_s - 0.5).abs() < 0.01);
 }

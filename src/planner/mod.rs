@@ -33,9 +33,10 @@
 //!      α ∈ [α_l, α_u] (K = M_d α² ≤ 5000 N/m), α_soft ≤ α_stiff]
 //! ```
 //! The impact term prices the normal approach speed `v_n` by the impact
-//! crate's pad impact: a critically damped `impact_mass` on `pad_stiffness`
-//! peaks at `c v_n` (≈ 0.74 kN per m/s with the defaults), charged as that
-//! force held for `impact_weight_time` in the `w_F` integral.
+//! crate's pad impact: `impact_mass` on `pad_stiffness` (restitution
+//! `impact_restitution`) peaks at `c v_n` (≈ 0.9 kN per m/s with the
+//! defaults, far above the ~100 N the catch needs), charged as that force
+//! held for `impact_weight_time` in the `w_F` integral.
 //!
 //! # Features
 //! - [`Planner::plan`]: cold the first time, then warm-started from the
@@ -257,13 +258,9 @@ impl Planner {
     }
 
     fn solver_settings(&self, warm: bool) -> IpmSettings {
+        // Warm: the reference's Ipopt warm-start options (μ₀ = 1e-3, pushes 1e-6).
         let mut s = if warm {
-            let mut s = IpmSettings::default();
-            s.warm_start_mu_init = 1e-3;
-            s.warm_start_bound_push = 1e-6;
-            s.warm_start_bound_frac = 1e-6;
-            s.warm_start_mult_bound_push = 1e-6;
-            s
+            crate::mmto_reference::warm_start_settings(self.config.tol)
         } else {
             IpmSettings::default()
         };
@@ -350,7 +347,12 @@ impl Planner {
             }
             None => {
                 compiled.nlp.start = guess::cold_guess(config, layout, &prep, input, &params);
-                let _ = compiled.solver.set_settings(cold_settings);
+                // A fresh solver: state kept from an earlier solve (e.g. its
+                // last regularisation) must not steer a cold start.
+                match IpmSolver::new(cold_settings) {
+                    Ok(solver) => compiled.solver = solver,
+                    Err(e) => return Err(PlannerError::Model(e.to_string())),
+                }
                 compiled.solver.solve(&mut compiled.nlp)
             }
         };
@@ -378,7 +380,7 @@ impl Planner {
             solve_ms = stats.solve_ms,
             "plan"
         );
-        self.previous = converged.then(|| Previous {
+        self.previous = converged.then_some(Previous {
             solution,
             t0: prep.t0,
             dt_free: prep.dt_free,
