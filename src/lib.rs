@@ -14,6 +14,7 @@ pub use impact;
 
 pub mod commands;
 pub mod mmto_reference;
+pub mod pipeline;
 pub mod plan;
 pub mod planner;
 pub mod scenario;
