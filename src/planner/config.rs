@@ -113,6 +113,11 @@ pub struct PlannerConfig {
     pub tol: f64,
     /// Iteration limit per solve. Default 300.
     pub max_iter: usize,
+    /// The IPM's static KKT regularisation (see
+    /// `hybrid_to::IpmSettings::kkt_static_regularisation`). Default 0: exact
+    /// solves, because with the regularised, refined solves the estimated
+    /// swing states of the pipeline stall at a dual error ≈ 1e-3.
+    pub kkt_static_regularisation: f64,
     /// How re-plans are solved. Default [`ReplanStrategy::WarmIpm`].
     pub replan: ReplanStrategy,
 }
@@ -149,6 +154,7 @@ impl Default for PlannerConfig {
             speed_smoothing: 0.01,
             tol: 1e-6,
             max_iter: 300,
+            kkt_static_regularisation: 0.0,
             replan: ReplanStrategy::WarmIpm,
         }
     }
@@ -229,6 +235,10 @@ impl PlannerConfig {
         }
         if self.max_iter == 0 {
             return Err(bad("max_iter", "must be >= 1"));
+        }
+        let reg = self.kkt_static_regularisation;
+        if !(reg.is_finite() && (0.0..1.0).contains(&reg)) {
+            return Err(bad("kkt_static_regularisation", "must lie in [0, 1)"));
         }
         let [dl, du] = self.contact_dt_bounds;
         if !(dl.is_finite() && du.is_finite() && dl > 0.0 && dl <= du) {

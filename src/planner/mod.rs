@@ -266,10 +266,7 @@ impl Planner {
         };
         s.tol = self.config.tol;
         s.max_iter = self.config.max_iter;
-        // Exact KKT solves (block-respecting order, no static
-        // regularisation): with the regularised, refined solves the
-        // pipeline's estimated swing states stall at a dual error ≈ 1e-3.
-        s.kkt_static_regularisation = 0.0;
+        s.kkt_static_regularisation = self.config.kkt_static_regularisation;
         s
     }
 
