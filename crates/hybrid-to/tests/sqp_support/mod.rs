@@ -1,6 +1,8 @@
 //! Hand-written test problems for the SQP tests and benchmarks.
 #![allow(dead_code)]
 
+pub mod random_qp;
+
 use hybrid_to::{
     EvalError, EvalOutput, EvalRequest, Iterate, Nlp, NlpBounds, NlpDims, SparsityPattern,
 };
