@@ -38,4 +38,5 @@ pub use nlp::{
 };
 pub use solution::{KktErrors, Solution, SolveStatus, Timings};
 pub use solvers::ipm::{BarrierStrategy, IpmSettings, IpmSolver};
+pub use solvers::qp::{ActiveSetQp, ActiveSetSettings, ActiveSetStatus};
 pub use solvers::sqp::{HessianMode, RtiReport, SqpError, SqpRti, SqpSettings, SqpSolver};

@@ -2,4 +2,5 @@
 //! [`crate::Solution`].
 
 pub mod ipm;
+pub mod qp;
 pub mod sqp;

@@ -1,12 +1,13 @@
 //! The state of an SQP run and one SQP iteration (evaluate, check the KKT
 //! conditions, build and solve the QP, globalise the step).
 
+use super::active_set_step::{ActiveSetStep, StepInput};
 use super::error::SqpError;
 use super::hessian::{Convexifier, DampedBfgs, RegularizationLimits};
 use super::kkt::{kkt_errors, l1_violation, max_violation, KktInput};
 use super::problem::{validate_bounds, validate_dims, BoundKind, Scaling};
 use super::qp::{HessianPattern, QpData, QpInstance, QpSolution, QpStatus, QpStructure};
-use super::settings::{HessianMode, SqpSettings};
+use super::settings::{HessianMode, QpSolverKind, SqpSettings};
 use crate::nlp::{
     EvalError, EvalOutput, EvalRequest, HessianRequest, Iterate, Nlp, NlpBounds, NlpDims,
 };
@@ -131,6 +132,12 @@ pub(crate) struct Core {
     pub(crate) last_error: Option<EvalError>,
     /// Last regularisation added to the Hessian.
     pub(crate) last_delta: f64,
+    /// The problem's structure (to rebuild the QP layouts).
+    dims: NlpDims,
+    /// The active-set QP path ([`QpSolverKind::ActiveSet`] with the exact Hessian).
+    active_set: Option<ActiveSetStep>,
+    /// The last step QP was solved by the active-set path.
+    active_set_used: bool,
 }
 
 impl Core {
@@ -227,6 +234,7 @@ impl Core {
                 settings.qp_max_iter,
             )
         };
+        let active_set = Self::build_active_set(dims, &x_kinds, &settings)?;
         let mut qp = build(false);
         let mut elastic = build(true);
         qp.set_rebuild_each_solve(!settings.qp_reuse);
@@ -287,8 +295,25 @@ impl Core {
             stats: Stats::default(),
             last_error: None,
             last_delta: 0.0,
+            dims: dims.clone(),
+            active_set,
+            active_set_used: false,
             settings,
         })
+    }
+
+    /// The active-set QP path if the settings ask for it.
+    fn build_active_set(
+        dims: &NlpDims,
+        x_kinds: &[BoundKind],
+        settings: &SqpSettings,
+    ) -> Result<Option<ActiveSetStep>, SqpError> {
+        if settings.qp_solver != QpSolverKind::ActiveSet || settings.hessian != HessianMode::Exact {
+            return Ok(None);
+        }
+        ActiveSetStep::new(dims, x_kinds)
+            .map(Some)
+            .map_err(SqpError::QpSetup)
     }
 
     /// Re-reads the bounds from `nlp`; rebuilds the QP layout (allocating)
@@ -346,6 +371,9 @@ impl Core {
                     self.qp = instance;
                 }
             }
+            self.active_set = Self::build_active_set(&self.dims, &self.x_kinds, &self.settings)
+                .map_err(|e| e.to_string())?;
+            self.seed_active_set();
         }
         self.rescale_bounds();
         Ok(())
@@ -443,6 +471,7 @@ impl Core {
                 None => dst.iter_mut().for_each(|d| *d = 0.0),
             }
         }
+        self.seed_active_set();
         Ok(())
     }
 
@@ -852,9 +881,95 @@ impl Core {
         outcome
     }
 
-    /// Convexifies the Hessian (only by `δ I` if `shift_only`) and solves
-    /// the step QP; `Some(elastic used)` or `None` on failure.
+    /// Seeds the active-set QP's working set from the current multipliers
+    /// (those above the active-set prediction's threshold).
+    fn seed_active_set(&mut self) {
+        let Some(active) = self.active_set.as_mut() else {
+            return;
+        };
+        let lmax = self
+            .lambda
+            .iter()
+            .chain(&self.z_lower)
+            .chain(&self.z_upper)
+            .fold(0.0_f64, |a, v| a.max(v.abs()));
+        let threshold = ACTIVE_MULTIPLIER * lmax.max(1.0);
+        active.seed(&self.lambda, &self.z_lower, &self.z_upper, threshold);
+    }
+
+    /// The step QP on the active-set path (no convexification: the KKT
+    /// inertia decides on a shift); `false` when it fails or its multipliers
+    /// exceed the elastic penalty (the caller then takes the Clarabel path).
+    fn active_set_step(&mut self) -> bool {
+        let Some(active) = self.active_set.as_mut() else {
+            return false;
+        };
+        let t = Instant::now();
+        let input = StepInput {
+            hessian: &self.eval.hessian,
+            gradient: &self.grad_s,
+            jacobian: &self.jac_s,
+            constraints: &self.g_s,
+            g_lower: &self.g_lower_s,
+            g_upper: &self.g_upper_s,
+            x: &self.x,
+            x_lower: &self.bounds.x_lower,
+            x_upper: &self.bounds.x_upper,
+        };
+        let solved = active.solve(&input, false, &mut self.step);
+        self.stats.qp_iterations += u64::from(self.step.iterations);
+        self.stats.linear_solve += t.elapsed();
+        let lambda_max = self.step.lambda.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        if !solved || lambda_max > self.settings.elastic_penalty {
+            return false;
+        }
+        self.last_delta = active.shift();
+        self.rho = 0.0;
+        self.normal_qp_infeasible = false;
+        self.q_values.copy_from_slice(&self.grad_s);
+        true
+    }
+
+    /// Solves the step QP: on the active-set path if configured (unless
+    /// `shift_only`), else (or when that fails) convexifies the Hessian
+    /// (only by `δ I` if `shift_only`) for Clarabel; `Some(elastic used)`
+    /// or `None` on failure.
     fn compute_step(&mut self, shift_only: bool) -> Option<bool> {
+        self.active_set_used = !shift_only && self.active_set_step();
+        if self.active_set_used {
+            return Some(false);
+        }
+        let result = self.clarabel_step(shift_only);
+        if result.is_some() {
+            // The next active-set QP starts from Clarabel's active set.
+            self.seed_from_step();
+        }
+        result
+    }
+
+    /// Seeds the active-set working set from the last step's multipliers.
+    fn seed_from_step(&mut self) {
+        let Some(active) = self.active_set.as_mut() else {
+            return;
+        };
+        let lmax = self
+            .step
+            .lambda
+            .iter()
+            .chain(&self.step.z_lower)
+            .chain(&self.step.z_upper)
+            .fold(0.0_f64, |a, v| a.max(v.abs()));
+        let threshold = ACTIVE_MULTIPLIER * lmax.max(1.0);
+        active.seed(
+            &self.step.lambda,
+            &self.step.z_lower,
+            &self.step.z_upper,
+            threshold,
+        );
+    }
+
+    /// The Clarabel path of [`Self::compute_step`].
+    fn clarabel_step(&mut self, shift_only: bool) -> Option<bool> {
         let t = Instant::now();
         let regularised = self.build_hessian(shift_only);
         self.stats.linear_solve += t.elapsed();
@@ -865,8 +980,11 @@ impl Core {
         self.solve_step_qp()
     }
 
-    /// `dᵀ P d` for the QP Hessian `P` (stored as its upper triangle).
+    /// `dᵀ P d` for the QP Hessian `P` of the last step.
     fn quadratic_form(&self, d: &[f64]) -> f64 {
+        if let (true, Some(active)) = (self.active_set_used, self.active_set.as_ref()) {
+            return active.quadratic_form(&self.eval.hessian, d);
+        }
         let mut sum = 0.0;
         for c in 0..self.n {
             for p in self.pattern.colptr[c]..self.pattern.colptr[c + 1] {
@@ -1000,6 +1118,26 @@ impl Core {
             self.work_m[r] -= v * self.step.step[c];
         }
         let t = Instant::now();
+        if let (true, Some(active)) = (self.active_set_used, self.active_set.as_mut()) {
+            let input = StepInput {
+                hessian: &self.eval.hessian,
+                gradient: &self.grad_s,
+                jacobian: &self.jac_s,
+                constraints: &self.work_m,
+                g_lower: &self.g_lower_s,
+                g_upper: &self.g_upper_s,
+                x: &self.x,
+                x_lower: &self.bounds.x_lower,
+                x_upper: &self.bounds.x_upper,
+            };
+            let solved = active.solve(&input, true, &mut self.soc_sol);
+            self.stats.qp_iterations += u64::from(self.soc_sol.iterations);
+            self.stats.linear_solve += t.elapsed();
+            if !solved {
+                return None;
+            }
+            return self.try_corrected_step(nlp, phi0, slope, slack);
+        }
         let data = QpData {
             hessian: &self.p_values,
             gradient: &self.q_values,
@@ -1023,6 +1161,18 @@ impl Core {
         if status != Ok(QpStatus::Solved) {
             return None;
         }
+        self.try_corrected_step(nlp, phi0, slope, slack)
+    }
+
+    /// Evaluates `x + d̂` (the corrected step in `soc_sol`) and takes it if
+    /// the merit decreases enough.
+    fn try_corrected_step<N: Nlp + ?Sized>(
+        &mut self,
+        nlp: &mut N,
+        phi0: f64,
+        slope: f64,
+        slack: f64,
+    ) -> Option<StepOutcome> {
         for ((t, &x), &d) in self.x_trial.iter_mut().zip(&self.x).zip(&self.soc_sol.step) {
             *t = x + d;
         }

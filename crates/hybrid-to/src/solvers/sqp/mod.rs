@@ -60,6 +60,7 @@
 //! - Bounds are never relaxed: the elastic mode applies to general
 //!   constraints only.
 
+mod active_set_step;
 mod core;
 mod error;
 mod hessian;
@@ -72,5 +73,5 @@ mod solver;
 
 pub use error::SqpError;
 pub use rti::{RtiReport, SqpRti};
-pub use settings::{HessianMode, SqpSettings};
+pub use settings::{HessianMode, QpSolverKind, SqpSettings};
 pub use solver::SqpSolver;

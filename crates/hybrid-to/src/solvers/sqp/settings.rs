@@ -17,6 +17,22 @@ pub enum HessianMode {
     DampedBfgs,
 }
 
+/// Which solver takes the QP sub-problems.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[non_exhaustive]
+pub enum QpSolverKind {
+    /// The crate's primal-dual active-set solver on the sparse KKT matrix
+    /// ([`crate::solvers::qp::ActiveSetQp`]), warm-started from the previous
+    /// QP's working set; the Hessian is not convexified beforehand (the KKT
+    /// inertia decides on a shift). When it fails (iteration limit, an
+    /// inconsistent linearisation, numerical trouble) the iteration falls
+    /// back to the Clarabel path. Only with [`HessianMode::Exact`].
+    #[default]
+    ActiveSet,
+    /// Clarabel on the convexified QP for every sub-problem.
+    Clarabel,
+}
+
 /// Options of [`super::SqpSolver`] and [`super::SqpRti`].
 ///
 /// Tolerances apply to the internally scaled problem (gradient-based scaling
@@ -71,6 +87,8 @@ pub struct SqpSettings {
     pub qp_tol: f64,
     /// Iteration limit of one QP solve. Default `200`.
     pub qp_max_iter: u32,
+    /// Solver of the QP sub-problems. Default [`QpSolverKind::ActiveSet`].
+    pub qp_solver: QpSolverKind,
     /// Keep Clarabel's solver (its equilibration, KKT structure and symbolic
     /// factorisation) across QPs and only overwrite the data; `false` sets
     /// Clarabel up afresh for every QP (slower; for measurements). Default `true`.
@@ -105,6 +123,7 @@ impl Default for SqpSettings {
             elastic_penalty: 1e4,
             qp_tol: 1e-10,
             qp_max_iter: 200,
+            qp_solver: QpSolverKind::ActiveSet,
             qp_reuse: true,
             rti_iterations: 1,
             rti_line_search: false,
@@ -201,6 +220,13 @@ impl SqpSettings {
     #[must_use]
     pub fn with_hessian(mut self, hessian: HessianMode) -> Self {
         self.hessian = hessian;
+        self
+    }
+
+    /// The same settings with another QP sub-problem solver.
+    #[must_use]
+    pub fn with_qp_solver(mut self, qp_solver: QpSolverKind) -> Self {
+        self.qp_solver = qp_solver;
         self
     }
 
