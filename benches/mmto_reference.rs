@@ -1,12 +1,15 @@
-//! Reference MMTO, aware A: cold solve from the §3.6 guess and primal-dual
-//! warm solve of the first perturbed state from the nominal solution.
+//! Reference MMTO, aware A: cold solve from the §3.6 guess, primal-dual
+//! warm solve of the first perturbed state from the nominal solution, and
+//! one SQP real-time iteration for that perturbed state from the nominal
+//! solution (active-set QPs, and Clarabel QPs for comparison).
 //! Short runs: the machine is shared.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use hybrid_to::{IpmSettings, IpmSolver};
+use hybrid_to::solvers::sqp::QpSolverKind;
+use hybrid_to::{IpmSettings, IpmSolver, Solution, SqpRti, SqpSettings};
 use impact_catching::mmto_reference::{warm_start_settings, ReferenceMmto, Scenario, Variant};
 use std::hint::black_box;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// The first perturbed state of aware A (reference-solution.json).
 const PERTURBED: [f64; 12] = [
@@ -50,7 +53,61 @@ fn bench(c: &mut Criterion) {
     group.bench_function("ipm_warm_primal_dual", |b| {
         b.iter(|| black_box(warm.solve_from(&mut mmto, &start).objective))
     });
+    for (name, qp) in [
+        ("sqp_rti_step", QpSolverKind::ActiveSet),
+        ("sqp_rti_step_clarabel", QpSolverKind::Clarabel),
+    ] {
+        bench_rti(&mut group, name, qp, &nominal);
+    }
     group.finish();
+}
+
+/// One real-time iteration for the perturbed state, each from the nominal
+/// primal-dual solution (reset outside the timing).
+fn bench_rti(
+    group: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    qp: QpSolverKind,
+    nominal: &Solution,
+) {
+    let Ok(mmto) = ReferenceMmto::new(Variant::Aware, Scenario::A) else {
+        return;
+    };
+    let start = mmto.warm_start(nominal);
+    let settings = SqpSettings::default().with_qp_solver(qp);
+    let Ok(mut rti) = SqpRti::with_start(mmto, &start, settings) else {
+        eprintln!("{name}: RTI set-up failed");
+        return;
+    };
+    if rti.problem_mut().set_initial_state(PERTURBED).is_err() {
+        return;
+    }
+    let from = rti.problem().warm_start(nominal);
+    // Where a step's time goes (printed, not timed by criterion).
+    for call in 0..3 {
+        if rti.set_point(&from).is_err() {
+            return;
+        }
+        let r = rti.step();
+        eprintln!(
+            "{name} {call}: {:?} total, {:?} evaluation, {:?} QP, {} QP iterations, {:?}, step {:.3e}, shift {:e}",
+            r.elapsed, r.evaluation, r.qp_solve, r.qp_iterations, r.status, r.step_norm, r.regularization
+        );
+    }
+    group.bench_function(name, |b| {
+        b.iter_custom(|iters| {
+            let mut total = Duration::ZERO;
+            for _ in 0..iters {
+                if rti.set_point(&from).is_err() {
+                    break;
+                }
+                let t = Instant::now();
+                black_box(rti.step());
+                total += t.elapsed();
+            }
+            total
+        })
+    });
 }
 
 criterion_group!(benches, bench);

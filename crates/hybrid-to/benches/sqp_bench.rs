@@ -1,12 +1,12 @@
-//! SQP benchmarks: the visible Hock-Schittkowski set, the hanging chain
-//! (model-built, N = 100) cold and warm, and one real-time iteration on it
-//! with Clarabel's solver reused or rebuilt per QP.
+//! SQP benchmarks on the hanging chain (model-built, N = 100): cold and warm
+//! solves, and one real-time iteration with the active-set QP solver and
+//! with Clarabel (its solver reused or rebuilt per QP). The visible HS set
+//! is in `ipm_hs`.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use hybrid_to::problems::hanging_chain;
-use hybrid_to::problems::hock_schittkowski::parse_document;
-use hybrid_to::{HessianMode, Iterate, SqpRti, SqpSettings, SqpSolver};
-use std::path::PathBuf;
+use hybrid_to::solvers::sqp::QpSolverKind;
+use hybrid_to::{Iterate, SqpRti, SqpSettings, SqpSolver};
 use std::time::{Duration, Instant};
 
 fn configure<'a>(
@@ -18,43 +18,6 @@ fn configure<'a>(
     group.measurement_time(Duration::from_secs(3));
     group.sample_size(20);
     group
-}
-
-fn bench_hs(c: &mut Criterion) {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/reference/hock-schittkowski.md");
-    let Ok(text) = std::fs::read_to_string(&path) else {
-        eprintln!("note: {} not found, skipping the HS bench", path.display());
-        return;
-    };
-    let Ok(problems) = parse_document(&text) else {
-        eprintln!("note: the HS file did not parse, skipping");
-        return;
-    };
-    let mut nlps: Vec<_> = problems.iter().filter_map(|p| p.nlp().ok()).collect();
-    let mut group = configure(c, "sqp_hs_set");
-    for mode in [HessianMode::Exact, HessianMode::DampedBfgs] {
-        let solver = SqpSolver::new(SqpSettings::default().with_hessian(mode)).expect("settings");
-        // Where the time goes (one pass, printed).
-        let (mut total, mut eval, mut qp) = (Duration::ZERO, Duration::ZERO, Duration::ZERO);
-        for nlp in nlps.iter_mut() {
-            let s = solver.solve(nlp);
-            total += s.timings.total;
-            eval += s.timings.evaluation;
-            qp += s.timings.linear_solve;
-        }
-        eprintln!(
-            "HS set {mode:?}: total {total:?}, evaluations {eval:?}, QP + factorisations {qp:?}"
-        );
-        group.bench_function(format!("{mode:?}"), |b| {
-            b.iter(|| {
-                nlps.iter_mut()
-                    .map(|nlp| solver.solve(nlp).iterations)
-                    .sum::<usize>()
-            })
-        });
-    }
-    group.finish();
 }
 
 /// The converged primal-dual point of the chain.
@@ -96,16 +59,16 @@ fn bench_chain(c: &mut Criterion) {
         )
     });
     // One RTI step from the perturbed optimum (set_point outside the timing).
-    for reuse in [true, false] {
-        let mut settings = SqpSettings::default();
+    let variants = [
+        ("rti_step_active_set", QpSolverKind::ActiveSet, true),
+        ("rti_step_clarabel", QpSolverKind::Clarabel, true),
+        ("rti_step_clarabel_rebuilt", QpSolverKind::Clarabel, false),
+    ];
+    for (name, qp, reuse) in variants {
+        let mut settings = SqpSettings::default().with_qp_solver(qp);
         settings.qp_reuse = reuse;
         let Ok(mut rti) = SqpRti::with_start(fresh(), &perturbed, settings) else {
             continue;
-        };
-        let name = if reuse {
-            "rti_step"
-        } else {
-            "rti_step_qp_rebuilt"
         };
         group.bench_function(name, |b| {
             b.iter_custom(|iters| {
@@ -146,5 +109,5 @@ fn bench_chain(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench_hs, bench_chain);
+criterion_group!(benches, bench_chain);
 criterion_main!(benches);

@@ -4,6 +4,7 @@
 //! (`--nocapture`; `SQP_ONLY=HS71` runs one problem).
 
 use hybrid_to::problems::hock_schittkowski::{parse_document, HsProblem};
+use hybrid_to::solvers::sqp::QpSolverKind;
 use hybrid_to::{HessianMode, SqpSettings, SqpSolver};
 use std::path::PathBuf;
 
@@ -28,13 +29,14 @@ fn matches_published(f: f64, f_star: f64) -> bool {
 }
 
 /// Solves the set; returns (solved, total) and prints the table.
-fn run(mode: HessianMode) -> Option<(usize, usize)> {
+fn run(mode: HessianMode, qp: QpSolverKind) -> Option<(usize, usize)> {
     let problems = problems()?;
-    let solver = SqpSolver::new(SqpSettings::default().with_hessian(mode)).expect("settings");
+    let settings = SqpSettings::default().with_hessian(mode).with_qp_solver(qp);
+    let solver = SqpSolver::new(settings).expect("settings");
     let mut solved = 0;
     let mut ours_total = 0;
     let mut ipopt_total = 0;
-    println!("{mode:?}: problem | status | f | f* | SQP iterations | Ipopt iterations");
+    println!("{mode:?} / {qp:?}: problem | status | f | f* | SQP iterations | Ipopt iterations");
     let only = std::env::var("SQP_ONLY").ok();
     for p in &problems {
         if only.as_ref().is_some_and(|o| o != &p.name) {
@@ -59,7 +61,7 @@ fn run(mode: HessianMode) -> Option<(usize, usize)> {
         );
     }
     println!(
-        "{mode:?}: matched {solved}/{} problems; iterations: SQP {ours_total}, Ipopt {ipopt_total}",
+        "{mode:?} / {qp:?}: matched {solved}/{} problems; iterations: SQP {ours_total}, Ipopt {ipopt_total}",
         problems.len()
     );
     Some((solved, problems.len()))
@@ -67,7 +69,15 @@ fn run(mode: HessianMode) -> Option<(usize, usize)> {
 
 #[test]
 fn sqp_exact_hessian_solves_at_least_90_percent_of_the_visible_set() {
-    let Some((solved, total)) = run(HessianMode::Exact) else {
+    let Some((solved, total)) = run(HessianMode::Exact, QpSolverKind::ActiveSet) else {
+        return;
+    };
+    assert!(10 * solved >= 9 * total, "only {solved}/{total} matched");
+}
+
+#[test]
+fn sqp_with_clarabel_qps_solves_at_least_90_percent_of_the_visible_set() {
+    let Some((solved, total)) = run(HessianMode::Exact, QpSolverKind::Clarabel) else {
         return;
     };
     assert!(10 * solved >= 9 * total, "only {solved}/{total} matched");
@@ -75,7 +85,7 @@ fn sqp_exact_hessian_solves_at_least_90_percent_of_the_visible_set() {
 
 #[test]
 fn sqp_damped_bfgs_solves_at_least_90_percent_of_the_visible_set() {
-    let Some((solved, total)) = run(HessianMode::DampedBfgs) else {
+    let Some((solved, total)) = run(HessianMode::DampedBfgs, QpSolverKind::Clarabel) else {
         return;
     };
     assert!(10 * solved >= 9 * total, "only {solved}/{total} matched");

@@ -13,6 +13,11 @@ const GROW: f64 = 8.0;
 const SHRINK: f64 = 1.0 / 3.0;
 /// Smallest shift tried after a remembered one.
 const SHIFT_MIN: f64 = 1e-20;
+/// Full primal-dual updates before only the single worst row may change.
+const CYCLE_GUARD: usize = 8;
+/// Largest regularisation of the working rows' pivots (relative to each
+/// row's largest entry) tried after zero pivots on rows.
+const MAX_ROW_REGULARIZATION: f64 = 1e-5;
 
 /// The structure of a QP: fixed for the solver's lifetime.
 #[derive(Debug, Clone, PartialEq)]
@@ -128,6 +133,7 @@ pub struct ActiveSetQp {
     last_shift: f64,
     iterations: usize,
     factorizations: usize,
+    residual_norm: f64,
 }
 
 impl ActiveSetQp {
@@ -170,6 +176,7 @@ impl ActiveSetQp {
             last_shift: 0.0,
             iterations: 0,
             factorizations: 0,
+            residual_norm: 0.0,
         })
     }
 
@@ -267,6 +274,23 @@ impl ActiveSetQp {
     /// Numeric factorisations of the last solve (inertia corrections included).
     pub fn factorizations(&self) -> usize {
         self.factorizations
+    }
+
+    /// Max-norm of the KKT residual (unregularised system) of the last
+    /// linear solve, after iterative refinement.
+    pub fn residual_norm(&self) -> f64 {
+        self.residual_norm
+    }
+
+    /// Entries of the KKT factor `L` (below the diagonal): the work of one
+    /// factorisation grows with it.
+    pub fn factor_nnz(&self) -> usize {
+        self.factor.factor_nnz()
+    }
+
+    /// Dimension of the KKT matrix (`n` + constraint rows + bounded variables).
+    pub fn kkt_dim(&self) -> usize {
+        self.layout.dim()
     }
 
     /// The Hessian shift `δ_w` of the last solve (0 if none was needed).
@@ -376,13 +400,15 @@ impl ActiveSetQp {
     }
 
     /// Factorises for the current working set, shifting the Hessian until
-    /// the inertia is `(n, rows)`.
+    /// the inertia is `(n, rows)`; a zero pivot on a row (dependent working
+    /// rows) raises that row regularisation instead.
     fn factorise(&mut self, v: &QpValues<'_>) -> bool {
         for (a, s) in self.active.iter_mut().zip(&self.state) {
             *a = *s != RowState::Inactive;
         }
         let (n, rows) = (self.layout.n, self.layout.rows());
         let mut shift = self.shift;
+        let mut row_regularization = self.settings.constraint_regularization;
         loop {
             self.layout.fill(
                 &FillInput {
@@ -390,17 +416,24 @@ impl ActiveSetQp {
                     jacobian: v.constraints,
                     active: &self.active,
                     hessian_shift: shift,
-                    constraint_regularization: self.settings.constraint_regularization,
+                    constraint_regularization: row_regularization,
+                    static_regularization: self.settings.hessian_static_regularization,
                 },
                 &mut self.values,
                 &mut self.exact,
             );
             self.factorizations += 1;
-            let good = matches!(self.factor.factor(&self.values), Ok(i) if i.is(n, rows));
-            if good {
+            let inertia = self.factor.factor(&self.values);
+            if matches!(inertia, Ok(i) if i.is(n, rows)) {
                 self.shift = shift;
                 self.factor_valid = true;
                 return true;
+            }
+            let zero_on_row = matches!(inertia, Ok(i) if i.zero > 0)
+                && self.factor.zero_pivot_node().is_some_and(|k| k >= n);
+            if zero_on_row && row_regularization < MAX_ROW_REGULARIZATION {
+                row_regularization *= 100.0;
+                continue;
             }
             shift = if shift == 0.0 {
                 if self.last_shift == 0.0 {
@@ -453,7 +486,8 @@ impl ActiveSetQp {
                 *r = b - k;
                 norm = norm.max(r.abs());
             }
-            if norm <= 1e-15 * rhs_norm || norm > 0.5 * previous {
+            self.residual_norm = norm;
+            if norm <= 1e-13 * rhs_norm || norm > 0.9 * previous {
                 break;
             }
             previous = norm;
@@ -486,9 +520,14 @@ impl ActiveSetQp {
     }
 
     /// One primal-dual active-set update; returns whether anything changed.
+    /// After [`CYCLE_GUARD`] iterations only the single worst row changes
+    /// (the full update can cycle on QPs whose KKT matrix is not an
+    /// M-matrix).
     fn update_working_set(&mut self, q_scale: f64) -> bool {
         let base = self.layout.n;
         let dual_tol = self.settings.dual_tol * q_scale;
+        let single = self.iterations > CYCLE_GUARD;
+        let mut worst: Option<(usize, RowState, f64)> = None;
         let mut changed = false;
         for r in 0..self.state.len() {
             let (l, u, value) = (self.row_lower[r], self.row_upper[r], self.row_value[r]);
@@ -497,15 +536,32 @@ impl ActiveSetQp {
             }
             let y = self.solution[base + r];
             let primal_tol = |b: f64| self.settings.primal_tol * (1.0 + b.abs());
-            let new = match self.state[r] {
-                RowState::Inactive if u.is_finite() && value > u + primal_tol(u) => RowState::Upper,
-                RowState::Inactive if l.is_finite() && value < l - primal_tol(l) => RowState::Lower,
-                RowState::Upper if y < -dual_tol => RowState::Inactive,
-                RowState::Lower if y > dual_tol => RowState::Inactive,
-                s => s,
+            let (new, measure) = match self.state[r] {
+                RowState::Inactive if u.is_finite() && value > u + primal_tol(u) => {
+                    (RowState::Upper, (value - u) / (1.0 + u.abs()))
+                }
+                RowState::Inactive if l.is_finite() && value < l - primal_tol(l) => {
+                    (RowState::Lower, (l - value) / (1.0 + l.abs()))
+                }
+                RowState::Upper if y < -dual_tol => (RowState::Inactive, -y / q_scale),
+                RowState::Lower if y > dual_tol => (RowState::Inactive, y / q_scale),
+                s => (s, 0.0),
             };
-            changed |= new != self.state[r];
+            if new == self.state[r] {
+                continue;
+            }
+            if single {
+                if worst.is_none_or(|(_, _, m)| measure > m) {
+                    worst = Some((r, new, measure));
+                }
+            } else {
+                changed = true;
+                self.state[r] = new;
+            }
+        }
+        if let Some((r, new, _)) = worst {
             self.state[r] = new;
+            changed = true;
         }
         changed
     }

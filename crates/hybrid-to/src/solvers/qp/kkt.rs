@@ -157,9 +157,22 @@ impl KktLayout {
             values[slot] = if input.active[self.m + k] { 1.0 } else { 0.0 };
         }
         exact.copy_from_slice(values);
+        for v in &mut values[..self.n] {
+            *v += input.static_regularization;
+        }
+        // Each working row's pivot regularisation scales with its largest
+        // entry (bound rows: 1), so that the factor's relative zero-pivot
+        // test does not take a dependent row's `−δ_c` for zero.
+        for &slot in &self.pivot_slot {
+            values[slot] = 1.0;
+        }
+        for (&row, &a) in self.jacobian_row.iter().zip(input.jacobian) {
+            let slot = self.pivot_slot[row];
+            values[slot] = values[slot].max(a.abs());
+        }
         for (r, &slot) in self.pivot_slot.iter().enumerate() {
             if input.active[r] {
-                values[slot] = -input.constraint_regularization;
+                values[slot] *= -input.constraint_regularization;
                 exact[slot] = 0.0;
             } else {
                 values[slot] = -1.0;
@@ -176,6 +189,8 @@ pub(crate) struct FillInput<'a> {
     pub(crate) active: &'a [bool],
     pub(crate) hessian_shift: f64,
     pub(crate) constraint_regularization: f64,
+    /// Added to the factorised Hessian diagonal only.
+    pub(crate) static_regularization: f64,
 }
 
 #[cfg(test)]

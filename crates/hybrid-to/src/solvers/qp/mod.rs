@@ -34,7 +34,7 @@
 //! `D`) tells whether `H` is positive definite on the null space of the
 //! working rows; if not, `δ_w` grows on Ipopt's ladder (the step then
 //! belongs to the regularised QP, reported as
-//! [`ActiveSetQp::hessian_shift`]). `δ_c` (default `1e-9`) makes the matrix
+//! [`ActiveSetQp::hessian_shift`]). `δ_c` and a static `ε` on the Hessian diagonal (default `1e-8` each) make the matrix
 //! quasi-definite; iterative refinement against the unregularised system
 //! removes its effect.
 //!

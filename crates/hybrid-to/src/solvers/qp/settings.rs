@@ -17,14 +17,22 @@ pub struct ActiveSetSettings {
     /// than this (relative to `1 + ‖q‖∞`); also the stationarity and sign
     /// tolerance of the result. Default `1e-9`.
     pub dual_tol: f64,
-    /// Static regularisation `δ_c` of the working rows' pivots. Default `1e-9`.
+    /// Static regularisation `δ_c` of the working rows' pivots, relative to
+    /// each row's largest entry (raised ×100, up to `1e-5`, after a zero
+    /// pivot on a row). Default `1e-8`.
     pub constraint_regularization: f64,
+    /// Static regularisation `ε` added to the Hessian diagonal of the
+    /// factorised matrix only (with `δ_c` it makes the matrix quasi-definite
+    /// where `H` is convex, so that the fixed pivot order meets no zero
+    /// pivot on variables without curvature); iterative refinement removes
+    /// it. Default `1e-8`.
+    pub hessian_static_regularization: f64,
     /// First Hessian shift `δ_w` tried when the inertia is wrong. Default `1e-4`.
     pub hessian_regularization_initial: f64,
     /// Largest Hessian shift before giving up. Default `1e20`.
     pub hessian_regularization_max: f64,
     /// Iterative-refinement steps per solve (against the unregularised
-    /// matrix). Default `5`.
+    /// matrix; stops earlier when the residual stalls). Default `10`.
     pub refinement_steps: usize,
 }
 
@@ -34,10 +42,11 @@ impl Default for ActiveSetSettings {
             max_iter: 50,
             primal_tol: 1e-9,
             dual_tol: 1e-9,
-            constraint_regularization: 1e-9,
+            constraint_regularization: 1e-8,
+            hessian_static_regularization: 1e-8,
             hessian_regularization_initial: 1e-4,
             hessian_regularization_max: 1e20,
-            refinement_steps: 5,
+            refinement_steps: 10,
         }
     }
 }
@@ -52,6 +61,10 @@ impl ActiveSetSettings {
             ("primal_tol", self.primal_tol),
             ("dual_tol", self.dual_tol),
             ("constraint_regularization", self.constraint_regularization),
+            (
+                "hessian_static_regularization",
+                self.hessian_static_regularization,
+            ),
             (
                 "hessian_regularization_initial",
                 self.hessian_regularization_initial,

@@ -1,0 +1,76 @@
+//! Properties of the active-set QP solver (`solvers::qp`) on random strictly
+//! convex QPs with bounds and linear constraints: its solution agrees with
+//! Clarabel's to 1e-6 and, solved again from its own working set, the same
+//! QP takes one factorisation.
+
+mod sqp_support;
+
+use hybrid_to::solvers::qp::{QpStructure, QpValues};
+use hybrid_to::{ActiveSetQp, ActiveSetSettings, ActiveSetStatus, SparsityPattern};
+use proptest::prelude::*;
+use sqp_support::random_qp::{clarabel_reference, convex_qp};
+use sqp_support::DenseQp;
+
+fn structure(qp: &DenseQp) -> QpStructure {
+    let (n, m) = (qp.n, qp.m);
+    let lower: Vec<(usize, usize)> = (0..n).flat_map(|r| (0..=r).map(move |c| (r, c))).collect();
+    QpStructure {
+        n,
+        m,
+        hessian: SparsityPattern {
+            nrows: n,
+            ncols: n,
+            rows: lower.iter().map(|p| p.0).collect(),
+            cols: lower.iter().map(|p| p.1).collect(),
+        },
+        constraints: SparsityPattern {
+            nrows: m,
+            ncols: n,
+            rows: (0..m).flat_map(|i| std::iter::repeat_n(i, n)).collect(),
+            cols: (0..m).flat_map(|_| 0..n).collect(),
+        },
+        bounded: (0..n)
+            .map(|j| qp.bounds.x_lower[j].is_finite() || qp.bounds.x_upper[j].is_finite())
+            .collect(),
+    }
+}
+
+fn lower_triangle(qp: &DenseQp) -> Vec<f64> {
+    let n = qp.n;
+    (0..n)
+        .flat_map(|r| (0..=r).map(move |c| (r, c)))
+        .map(|(r, c)| qp.p[r * n + c])
+        .collect()
+}
+
+proptest! {
+    #[test]
+    fn active_set_qp_matches_clarabel(qp in convex_qp()) {
+        let Some(reference) = clarabel_reference(&qp) else {
+            return Err(TestCaseError::fail("Clarabel failed on a feasible QP"));
+        };
+        let mut solver = ActiveSetQp::new(&structure(&qp), ActiveSetSettings::default())
+            .expect("set-up");
+        let hessian = lower_triangle(&qp);
+        let values = QpValues {
+            hessian: &hessian,
+            gradient: &qp.q,
+            constraints: &qp.a,
+            lower: &qp.bounds.g_lower,
+            upper: &qp.bounds.g_upper,
+            x_lower: &qp.bounds.x_lower,
+            x_upper: &qp.bounds.x_upper,
+        };
+        prop_assert_eq!(solver.solve(&values), ActiveSetStatus::Solved, "{:?}", qp);
+        prop_assert_eq!(solver.hessian_shift(), 0.0);
+        for (a, b) in solver.x().iter().zip(&reference.x) {
+            prop_assert!(
+                (a - b).abs() <= 1e-6 * (1.0 + b.abs()),
+                "x = {:?} vs Clarabel {:?} for {:?}", solver.x(), reference.x, qp
+            );
+        }
+        // Warm: the stored working set is optimal, one factorisation.
+        prop_assert_eq!(solver.solve(&values), ActiveSetStatus::Solved);
+        prop_assert_eq!((solver.iterations(), solver.factorizations()), (1, 1));
+    }
+}
