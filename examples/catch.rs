@@ -6,14 +6,15 @@
 //!
 //! ```text
 //! cargo run --release --example catch -- [--scenario conveyor|swing|tumble|flying]
-//!     [--planner aware|agnostic] [--seed N] [--randomise] [--out DIR]
+//!     [--planner aware|agnostic] [--seed N] [--randomise] [--log] [--out DIR]
 //! ```
 //! Defaults: `flying`, `aware`, seed 1, nominal initial conditions,
 //! `target/figures/catch`. Prints the timeline and the outcome; writes `catch.json`,
 //! `commands.json` (replayable by any simulator, format `impact-catching/commands/v1`)
 //! and SVG plots like the paper's Figs. 10-12, 15 and 18: `paths.svg` (object and pad
 //! paths, top and side views), `forces.svg` (normal contact forces per arm) and
-//! `stiffness.svg` (commanded stiffness per arm).
+//! `stiffness.svg` (commanded stiffness per arm); with `--log`, also `world_log.json`
+//! (the judge's log: object state, pad states, contact forces, set points, stiffness).
 
 use std::path::{Path, PathBuf};
 
@@ -29,6 +30,7 @@ struct Args {
     planner: PlannerVariant,
     seed: u64,
     randomise: bool,
+    log: bool,
     out: PathBuf,
 }
 
@@ -38,6 +40,7 @@ fn parse_args() -> Result<Args> {
         planner: PlannerVariant::Aware,
         seed: 1,
         randomise: false,
+        log: false,
         out: PathBuf::from("target/figures/catch"),
     };
     let mut it = std::env::args().skip(1);
@@ -56,6 +59,7 @@ fn parse_args() -> Result<Args> {
             }
             "--seed" => a.seed = value()?.parse()?,
             "--randomise" => a.randomise = true,
+            "--log" => a.log = true,
             "--out" => a.out = value()?.into(),
             other => bail!("unknown argument {other}"),
         }
@@ -90,6 +94,11 @@ fn main() -> Result<()> {
             ""
         }
     };
+    if args.log {
+        let log = serde_json::to_string(&run.log)?;
+        std::fs::write(args.out.join("world_log.json"), log)?;
+        println!("  wrote world_log.json (the judge's 1 ms log)");
+    }
     plot_paths(&args.out.join("paths.svg"), &run)?;
     plot_forces(&args.out.join("forces.svg"), &run)?;
     plot_stiffness(&args.out.join("stiffness.svg"), &run)?;

@@ -55,9 +55,14 @@ pub struct ArmPlan {
 }
 
 impl ArmPlan {
-    /// The sample at time `t`: linear interpolation between neighbours
-    /// (mode of the left one), held before the first and after the last.
-    /// `None` for an empty plan or a non-finite `t`.
+    /// The sample at time `t` (mode of the left neighbour), held before the
+    /// first and after the last. Between neighbours whose positions and
+    /// velocities satisfy the trapezoidal rule `x_b = x_a + h (v_a + v_b)/2`
+    /// (the planner's transcription) the motion is the one the rule integrates:
+    /// constant acceleration `(v_b − v_a)/h`, velocity linear, position
+    /// quadratic; otherwise (e.g. replayed samples without velocities)
+    /// everything is interpolated linearly. `None` for an empty plan or a
+    /// non-finite `t`.
     pub fn sample_at(&self, t: f64) -> Option<PlanSample> {
         let first = self.samples.first()?;
         let last = self.samples.last()?;
@@ -75,12 +80,25 @@ impl ArmPlan {
         let span = b.t - a.t;
         let w = if span > 0.0 { (t - a.t) / span } else { 0.0 };
         let lerp = |x: &Vector3<f64>, y: &Vector3<f64>| x + (y - x) * w;
+        let step = b.position - a.position;
+        let trapezoid_error = (step - (a.velocity + b.velocity) * (span * 0.5)).norm();
+        let trapezoidal = span > 0.0 && trapezoid_error <= 1e-6 + 1e-3 * step.norm();
+        let (position, acceleration) = if trapezoidal {
+            let tau = t - a.t;
+            let acc = (b.velocity - a.velocity) / span;
+            (a.position + a.velocity * tau + acc * (0.5 * tau * tau), acc)
+        } else {
+            (
+                lerp(&a.position, &b.position),
+                lerp(&a.acceleration, &b.acceleration),
+            )
+        };
         Some(PlanSample {
             t,
             mode: a.mode,
-            position: lerp(&a.position, &b.position),
+            position,
             velocity: lerp(&a.velocity, &b.velocity),
-            acceleration: lerp(&a.acceleration, &b.acceleration),
+            acceleration,
             force: lerp(&a.force, &b.force),
             stiffness: lerp(&a.stiffness, &b.stiffness),
         })
@@ -197,6 +215,25 @@ mod tests {
         assert_eq!(plan.sample_at(5.0).unwrap().position.x, 1.0);
         assert_eq!(plan.sample_at(5.0).unwrap().mode, ContactMode::Soft);
         assert!(plan.sample_at(f64::NAN).is_none());
+    }
+
+    #[test]
+    fn trapezoidal_samples_interpolate_with_constant_acceleration() {
+        // From rest to 2 m/s over 1 s: x = t², exactly what the trapezoidal
+        // rule integrates (x_b = 1 = (0 + 2)/2).
+        let mut a = sample(0.0, 0.0, ContactMode::Free);
+        let mut b = sample(1.0, 1.0, ContactMode::Free);
+        a.velocity = Vector3::zeros();
+        b.velocity = Vector3::new(2.0, 0.0, 0.0);
+        let plan = ArmPlan {
+            contact_point_body: Vector3::zeros(),
+            contact_normal_body: Vector3::x(),
+            samples: vec![a, b],
+        };
+        let mid = plan.sample_at(0.5).unwrap();
+        assert!((mid.position.x - 0.25).abs() < 1e-15, "{}", mid.position.x);
+        assert!((mid.velocity.x - 1.0).abs() < 1e-15);
+        assert!((mid.acceleration.x - 2.0).abs() < 1e-15);
     }
 
     #[test]

@@ -94,12 +94,13 @@ fn perception_on_a_swing_gives_surface_contacts_and_a_contact_time() {
     assert_eq!(input.contacts.len(), 2);
     assert!(perceived.search_status.is_some());
 
-    // The contact time is after the lead time and just past the bottom of the swing:
-    // the point of the circle nearest the workspace centre (0, 0, 0.36) lies 7.9° past
-    // the bottom, reached at t = acos(-7.9/20)/sqrt(g/L) = 1.09 s.
+    // The contact time is after the lead time and at the bottom of the swing: the
+    // catch target (0, 0.45, 0.56) lies right below the bottom (0, 0.45, 0.6), reached
+    // a quarter period after the release from rest, (π/2) sqrt(L/g) = 0.869 s (0.875 s
+    // with the 20° amplitude's period correction).
     let t_c = input.contact_time_guess;
     assert!(t_c >= input.t0 + 0.15, "{t_c}");
-    assert!((t_c - 1.09).abs() < 0.03, "{t_c}");
+    assert!((t_c - 0.875).abs() < 0.02, "{t_c}");
     let truth_at = truth
         .predict(0.0, &start, &[t_c])
         .unwrap_or_else(|e| panic!("{e}"));

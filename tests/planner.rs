@@ -24,10 +24,12 @@ fn contacts() -> Vec<ContactChoice> {
     ]
 }
 
-fn arms(z: f64) -> Vec<ArmStart> {
-    [0.5, -0.5]
+/// Pads at rest beside the object's CoM at contact `p`, 5 cm behind and above
+/// it (reachable at the planner's 1 m/s pad speed bound).
+fn arms_near(p: &Vector3<f64>) -> Vec<ArmStart> {
+    [0.42, -0.42]
         .map(|x| ArmStart {
-            position: Vector3::new(x, 0.05, z),
+            position: Vector3::new(x, p.y + 0.05, p.z + 0.05),
             velocity: Vector3::zeros(),
         })
         .to_vec()
@@ -53,10 +55,11 @@ fn swing_input() -> PlanningInput {
         .predict_uniform(0.0, &release, 120, 0.01)
         .unwrap_or_else(|e| panic!("{e}"));
     // The bottom of the swing: the knot with the lowest CoM.
-    let bottom = knots
+    let lowest = knots
         .iter()
         .min_by(|a, b| a.state.position.z.total_cmp(&b.state.position.z))
-        .map_or(0.9, |k| k.t);
+        .unwrap_or_else(|| panic!("no knots"));
+    let (bottom, bottom_position) = (lowest.t, lowest.state.position);
     let t0 = bottom - 0.25;
     let start = predictor
         .predict(0.0, &release, &[t0])
@@ -67,7 +70,7 @@ fn swing_input() -> PlanningInput {
         body,
         environment: env,
         contacts: contacts(),
-        arms: arms(0.9),
+        arms: arms_near(&bottom_position),
         contact_time_guess: bottom,
     }
 }
@@ -90,7 +93,7 @@ fn flying_input() -> PlanningInput {
         body: BodyModel::default(),
         environment: Environment::FreeFlight(FreeFlight::default()),
         contacts: contacts(),
-        arms: arms(1.0),
+        arms: arms_near(&pc),
         contact_time_guess: tau,
     }
 }
@@ -104,7 +107,7 @@ fn plan(variant: PlannerVariant, input: &PlanningInput) -> (Plan, PlanDetails) {
         .cloned()
         .unwrap_or_else(|| panic!("no details"));
     println!(
-        "{} {:?} (n = {}, m = {}): {} it, {:.1} ms, J = {:.4}, viol {:.1e}; v_n {:?}, peak {:?}, K {:?}",
+        "{} {:?} (n = {}, m = {}): {} it, {:.1} ms, J = {:.4}, viol {:.1e} (worst: {}); v_n {:?}, peak {:?}, K {:?}",
         variant.name(),
         input.environment,
         details.variables,
@@ -113,6 +116,7 @@ fn plan(variant: PlannerVariant, input: &PlanningInput) -> (Plan, PlanDetails) {
         plan.stats.solve_ms,
         plan.stats.objective,
         plan.stats.violation,
+        details.worst_constraint,
         details.contact_normal_speed,
         details.peak_normal_force,
         details.stiffness

@@ -53,7 +53,9 @@ pub struct ControlSettings {
     /// Add the dynamic feed-forward `(m ẍ + D ẋ)/K`. Default true.
     pub feedforward: bool,
     /// Weight of the pad-orientation task (keeps the wrist near its start
-    /// orientation; the pads are spheres). Default 0.1.
+    /// orientation; the pads are spheres, so this only regularises). Default 0.01: at
+    /// 0.1 the wrist's orientation task costs a third of the pads' speed toward the
+    /// bases (0.75 instead of 1.1 m/s).
     pub orientation_weight: f64,
     /// Differential-IK settings. Default as `IkSettings::default()` with the linear
     /// speed cap raised to 3 m/s (the flying catch needs > 2 m/s).
@@ -76,7 +78,7 @@ impl Default for ControlSettings {
             max_stiffness_n_m: 5000.0,
             max_setpoint_offset_m: 0.25,
             feedforward: true,
-            orientation_weight: 0.1,
+            orientation_weight: 0.01,
             ik,
             rest: JointVector::from([0.0, 0.6, 0.0, -1.5, 0.0, 0.9, 0.0]),
         }

@@ -27,6 +27,14 @@ pub struct RobotLayout {
     /// Pad centre in the flange frame (m): force sensor plus pad along the flange z
     /// axis. Default `(0, 0, 0.1)`.
     pub tool_offset: Vector3<f64>,
+    /// How far in front of the workspace midpoint the catch is aimed, along the
+    /// bases' facing direction (m). Default 0.45. At the midpoint itself the pads sit
+    /// 0.19 m beside joint 2, with the elbow folded and the joints far from the speeds a
+    /// catch needs; 0.45 m ahead they are about 0.55 m from joint 2, mid-reach.
+    pub catch_reach_m: f64,
+    /// Height of the catch target above the workspace centres (m). Default 0.2 (the
+    /// pads start at 0.55 m, 0.19 m above joint 2).
+    pub catch_height_m: f64,
 }
 
 impl Default for RobotLayout {
@@ -44,6 +52,8 @@ impl Default for RobotLayout {
                 Vector3::new(-0.42, 0.60, 0.55),
             ],
             tool_offset: Vector3::new(0.0, 0.0, 0.1),
+            catch_reach_m: 0.45,
+            catch_height_m: 0.2,
         }
     }
 }
@@ -74,6 +84,12 @@ impl RobotLayout {
         if !finite(&self.tool_offset) {
             return Err(PipelineError::setting("tool_offset", "not finite"));
         }
+        if !(self.catch_reach_m.is_finite() && self.catch_height_m.is_finite()) {
+            return Err(PipelineError::setting(
+                "catch_reach_m / catch_height_m",
+                "not finite",
+            ));
+        }
         let [c0, c1] = self.workspace_centres();
         if (c0 - c1).norm() < 1e-6 {
             return Err(PipelineError::setting(
@@ -93,12 +109,21 @@ impl RobotLayout {
         })
     }
 
-    /// The catching target: the midpoint between the two workspace centres (paper
-    /// VII-A, "the centre of the workspace of the bimanual robot system").
+    /// The midpoint between the two workspace centres (paper VII-A, "the centre of the
+    /// workspace of the bimanual robot system"); see [`Self::catch_target`].
     #[must_use]
     pub fn workspace_centre(&self) -> Vector3<f64> {
         let [c0, c1] = self.workspace_centres();
         (c0 + c1) * 0.5
+    }
+
+    /// The catching target: the workspace midpoint moved [`Self::catch_reach_m`]
+    /// forward (along base 0's x axis, the facing direction) and
+    /// [`Self::catch_height_m`] up. The contact knot is the predicted knot nearest it.
+    #[must_use]
+    pub fn catch_target(&self) -> Vector3<f64> {
+        let forward = self.bases[0].rotation * Vector3::x();
+        self.workspace_centre() + forward * self.catch_reach_m + Vector3::z() * self.catch_height_m
     }
 
     /// Unit direction from arm 1's workspace centre to arm 0's: the axis along which
@@ -122,6 +147,7 @@ mod tests {
         assert!((c1 - Vector3::new(-0.5, 0.0, 0.36)).norm() < 1e-12);
         assert!((layout.workspace_centre() - Vector3::new(0.0, 0.0, 0.36)).norm() < 1e-12);
         assert!((layout.squeeze_axis() - Vector3::x()).norm() < 1e-12);
+        assert!((layout.catch_target() - Vector3::new(0.0, 0.45, 0.56)).norm() < 1e-12);
         assert!(layout.validate().is_ok());
     }
 

@@ -4,9 +4,9 @@
 //! scenario's environment (tether-aware for the swing). Once the measurements span
 //! [`PerceptionSettings::min_data_s`] (0.1 s), [`Perception::perceive`] predicts the
 //! motion [`PerceptionSettings::horizon_s`] ahead with the [`Predictor`] (same
-//! environment model), picks the knot whose CoM is nearest the workspace centre
-//! ([`RobotLayout::workspace_centre`], the midpoint between the two arms' workspace
-//! spheres; paper VII-A), and runs the CD-SQP contact search (paper Sec. IV, K = 2)
+//! environment model), picks the knot whose CoM is nearest the catch target
+//! ([`RobotLayout::catch_target`]: in front of the midpoint between the two arms'
+//! workspace spheres, paper VII-A, where the arms are mid-reach), and runs the CD-SQP contact search (paper Sec. IV, K = 2)
 //! on the box mesh at that knot's pose and velocity. The result is a
 //! [`PlanningInput`] for the planner, with each module timed.
 
@@ -281,8 +281,8 @@ impl Perception {
         self.contacts.as_deref()
     }
 
-    /// Predicts from the current estimate, selects the knot nearest the workspace
-    /// centre and the contacts there, and assembles the planner's input for arms now at
+    /// Predicts from the current estimate, selects the knot nearest the catch
+    /// target and the contacts there, and assembles the planner's input for arms now at
     /// `arms` (arm 0, arm 1).
     ///
     /// # Errors
@@ -334,7 +334,7 @@ impl Perception {
                 let trajectory =
                     self.predictor
                         .predict(estimate.t, &estimate.state, &self.times)?;
-                let centre = self.layout.workspace_centre();
+                let centre = self.layout.catch_target();
                 let index =
                     nearest_knot(&trajectory, &centre, estimate.t + self.settings.min_lead_s)
                         .ok_or_else(|| {

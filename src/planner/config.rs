@@ -30,7 +30,7 @@ pub enum ReplanStrategy {
 #[serde(default)]
 #[non_exhaustive]
 pub struct PlannerConfig {
-    /// Intervals of the approach (free) phase, `≥ 1`. Default 3. The free
+    /// Intervals of the approach (free) phase, `≥ 1`. Default 6. The free
     /// phase spans `[t0, t_c]` with equal, fixed steps.
     pub free_intervals: usize,
     /// Intervals of the soft (compression) phase, `≥ 1`. Default 4.
@@ -66,8 +66,37 @@ pub struct PlannerConfig {
     /// point along the normal (m). Default 0.02.
     pub pad_radius: f64,
     /// Bound on every component of the pad velocity in the approach (m/s).
-    /// Default 3.0.
+    /// Default 1.0: what the iiwa 14's joint-speed limits (A2 and A4 at 90 %) give
+    /// at the pads mid-reach when they retract toward the bases, the direction the
+    /// objects come from; a faster plan is one the IK cannot follow.
     pub max_pad_speed: f64,
+    /// Before contact, each pad stays outside its predicted contact face by
+    /// `min(approach_standoff, a (t_c − t)²/2)` with `a` =
+    /// [`Self::approach_deceleration`] (m). Default 0.03: the pad closes the last
+    /// gap along the normal on a profile it can track, arriving at rest relative to
+    /// the face; a contact-time error `δt` means touching at about `a δt`.
+    pub approach_standoff: f64,
+    /// Normal deceleration of the final approach (m/s²). Default 2.0 (the 3 cm
+    /// standoff is closed in the last 0.17 s).
+    pub approach_deceleration: f64,
+    /// The standoff applies at approach knots where the predicted CoM is within this
+    /// distance of its position at contact (m). Default 0.3; farther away the
+    /// object cannot reach the pads, and the infinite plane of a yawed or tumbling
+    /// face would wrongly exclude them.
+    pub approach_guard_distance: f64,
+    /// Stiffness commanded in the approach (N/m). Default 3000: the pads must track a
+    /// fast approach (tracking errors scale with 1/K), and the impact peak is set by
+    /// the pad's own stiffness (`pad_stiffness`), not by this. The aware variant
+    /// switches to its soft-mode stiffness at the planned contact.
+    pub approach_stiffness: f64,
+    /// Stiffness the pads ramp up to after the last contact knot, when the object
+    /// is at rest (N/m). Default 3000; the plan's last stiffness is kept if higher.
+    pub hold_stiffness: f64,
+    /// Duration of that ramp (s). Default 0.1.
+    pub hold_ramp_time: f64,
+    /// Smallest force target `F̄` of each contact mode (N, aware). Default 10: a
+    /// squeeze margin so that model and tracking errors do not open the contact.
+    pub min_squeeze_force: f64,
     /// Weight of the pad speed² integral `w_v` (s/m² per s). Default 1.0.
     pub w_velocity: f64,
     /// Weight of the contact force² integral `w_F` (N⁻² s⁻¹). Default 1e-3.
@@ -125,7 +154,7 @@ pub struct PlannerConfig {
 impl Default for PlannerConfig {
     fn default() -> Self {
         Self {
-            free_intervals: 3,
+            free_intervals: 6,
             soft_intervals: 4,
             stiff_intervals: 4,
             contact_dt_bounds: [0.01, 0.1],
@@ -138,7 +167,14 @@ impl Default for PlannerConfig {
             joint2_height: 0.36,
             workspace_radius: 0.8,
             pad_radius: 0.02,
-            max_pad_speed: 3.0,
+            max_pad_speed: 1.0,
+            approach_standoff: 0.03,
+            approach_deceleration: 2.0,
+            approach_guard_distance: 0.3,
+            approach_stiffness: 3000.0,
+            hold_stiffness: 3000.0,
+            hold_ramp_time: 0.1,
+            min_squeeze_force: 10.0,
             w_velocity: 1.0,
             w_force: 1e-3,
             w_stiffness_soft: 1e-6,
@@ -261,6 +297,10 @@ impl PlannerConfig {
             ("pad_stiffness", self.pad_stiffness),
             ("impact_mass", self.impact_mass),
             ("agnostic_stiffness", self.agnostic_stiffness),
+            ("approach_deceleration", self.approach_deceleration),
+            ("approach_stiffness", self.approach_stiffness),
+            ("hold_stiffness", self.hold_stiffness),
+            ("hold_ramp_time", self.hold_ramp_time),
             ("speed_smoothing", self.speed_smoothing),
             ("tol", self.tol),
         ] {
@@ -275,6 +315,12 @@ impl PlannerConfig {
         if self.agnostic_stiffness > MAX_STIFFNESS {
             return Err(bad("agnostic_stiffness", "exceeds 5000 N/m"));
         }
+        if self.hold_stiffness > MAX_STIFFNESS {
+            return Err(bad("hold_stiffness", "exceeds 5000 N/m"));
+        }
+        if self.approach_stiffness > MAX_STIFFNESS {
+            return Err(bad("approach_stiffness", "exceeds 5000 N/m"));
+        }
         for (name, v) in [
             ("joint2_height", self.joint2_height),
             ("pad_radius", self.pad_radius),
@@ -284,6 +330,9 @@ impl PlannerConfig {
             ("w_stiffness_stiff", self.w_stiffness_stiff),
             ("w_acceleration", self.w_acceleration),
             ("w_final_spin", self.w_final_spin),
+            ("approach_standoff", self.approach_standoff),
+            ("approach_guard_distance", self.approach_guard_distance),
+            ("min_squeeze_force", self.min_squeeze_force),
             ("impact_weight_time", self.impact_weight_time),
             (
                 "tangential_impact_fraction",

@@ -12,7 +12,7 @@ use super::kinematics::{
 use super::layout::{param, Layout};
 use super::PlannerVariant;
 use hybrid_to::model::{
-    Bounds, ExprGraph, ModelError, Problem, ProblemBuilder, Scalar, Sx, VarBlock,
+    Bounds, ExprGraph, ModelError, Problem, ProblemBuilder, Scalar, Sx, TermId, VarBlock,
 };
 
 /// What acts on the object during contact besides gravity and the pads.
@@ -237,22 +237,32 @@ pub(crate) fn rhs<T: Scalar>(
 
 struct Rows<'b, 'g> {
     b: &'b mut ProblemBuilder<'g>,
+    terms: Vec<(String, TermId)>,
 }
 
 impl<'g> Rows<'_, 'g> {
+    fn add(&mut self, name: &str, rows: &[S<'g>], bounds: Bounds) -> Result<(), ModelError> {
+        let id = self.b.add_constraint_expr(name, rows, bounds)?;
+        self.terms.push((name.to_owned(), id));
+        Ok(())
+    }
     fn eq(&mut self, name: &str, rows: &[S<'g>]) -> Result<(), ModelError> {
-        self.b
-            .add_constraint_expr(name, rows, Bounds::zero(rows.len()))
-            .map(|_| ())
+        self.add(name, rows, Bounds::zero(rows.len()))
     }
     fn geq0(&mut self, name: &str, rows: &[S<'g>]) -> Result<(), ModelError> {
-        let b = Bounds::uniform(rows.len(), 0.0, f64::INFINITY);
-        self.b.add_constraint_expr(name, rows, b).map(|_| ())
+        self.add(name, rows, Bounds::uniform(rows.len(), 0.0, f64::INFINITY))
     }
     fn leq0(&mut self, name: &str, rows: &[S<'g>]) -> Result<(), ModelError> {
         let b = Bounds::uniform(rows.len(), f64::NEG_INFINITY, 0.0);
-        self.b.add_constraint_expr(name, rows, b).map(|_| ())
+        self.add(name, rows, b)
     }
+}
+
+/// The compiled NLP and, per constraint term, its name and rows (for
+/// diagnosing which constraint a failed solve could not meet).
+pub(crate) struct Built {
+    pub problem: Problem,
+    pub constraint_terms: Vec<(String, std::ops::Range<usize>)>,
 }
 
 pub(crate) fn norm2<T: Scalar>(v: &V3<T>) -> T {
@@ -265,7 +275,7 @@ pub(crate) fn build(
     st: &Structure,
     layout: &Layout,
     init: &[f64],
-) -> Result<Problem, ModelError> {
+) -> Result<Built, ModelError> {
     let graph = ExprGraph::new();
     let mut builder = ProblemBuilder::new(&graph);
     let mut vars = Vec::with_capacity(layout.n);
@@ -291,10 +301,22 @@ pub(crate) fn build(
     }
     let x = builder.sx_vars(&vars)?;
     let sym = Symbols { x, layout };
-    let mut rows = Rows { b: &mut builder };
+    let mut rows = Rows {
+        b: &mut builder,
+        terms: Vec::new(),
+    };
     add_constraints(&mut rows, &sym, st, config)?;
+    let terms = rows.terms;
     add_cost(&mut builder, &sym, st, config)?;
-    builder.build()
+    let problem = builder.build()?;
+    let constraint_terms = terms
+        .into_iter()
+        .filter_map(|(name, id)| problem.term_rows(id).map(|r| (name, r)))
+        .collect();
+    Ok(Built {
+        problem,
+        constraint_terms,
+    })
 }
 
 fn add_constraints<'g>(

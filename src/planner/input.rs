@@ -236,9 +236,17 @@ pub(crate) fn prepare(
     })
 }
 
+/// How far inside the object an inactive approach plane is moved (m).
+const INACTIVE_PLANE_DEPTH: f64 = 10.0;
+
 impl Prepared {
     /// The parameter block of `layout` for this input.
-    pub fn parameters(&self, layout: &Layout, input: &PlanningInput) -> Vec<f64> {
+    pub fn parameters(
+        &self,
+        config: &PlannerConfig,
+        layout: &Layout,
+        input: &PlanningInput,
+    ) -> Vec<f64> {
         let mut p = vec![0.0; layout.param_len];
         let mut put = |at: usize, v: &Vector3<f64>| {
             for (i, x) in v.iter().enumerate() {
@@ -269,8 +277,22 @@ impl Prepared {
                 };
                 let r = s.orientation.to_rotation_matrix().into_inner();
                 let at = layout.plane(k, n) - layout.params;
-                put(at, &(s.position + r * c.pad));
-                put(at + 3, &(r * c.normal));
+                let normal = r * c.normal;
+                let lead = (layout.nf - n) as f64 * self.dt_free;
+                let near = (s.position - contact.position).norm() <= config.approach_guard_distance;
+                let standoff = if near {
+                    config
+                        .approach_standoff
+                        .min(0.5 * config.approach_deceleration * lead * lead)
+                } else {
+                    // Far from contact the face's infinite plane is no obstacle
+                    // (a yawed box's plane can cross the pad's start while the
+                    // box is a metre away): the plane moves deep inside.
+                    -INACTIVE_PLANE_DEPTH
+                };
+                // The inward normal: the plane moves out by the standoff.
+                put(at, &(s.position + r * c.pad - normal * standoff));
+                put(at + 3, &normal);
             }
         }
         if let Some(slot) = p.get_mut(param::DT_FREE) {

@@ -161,7 +161,8 @@ impl Layout {
             for k in 0..2 {
                 for c in 0..2 {
                     alpha[k][c] = Some(a.take(format!("alpha{k}_{c}"), 1, al, au));
-                    target[k][c] = Some(a.take(format!("Fbar{k}_{c}"), 1, 0.0, inf));
+                    let lo = config.min_squeeze_force;
+                    target[k][c] = Some(a.take(format!("Fbar{k}_{c}"), 1, lo, inf));
                 }
             }
         }

@@ -191,8 +191,33 @@ impl Nlp for PlannerNlp {
 struct Compiled {
     structure: Structure,
     layout: Layout,
+    constraint_terms: Vec<(String, std::ops::Range<usize>)>,
     nlp: PlannerNlp,
     solver: IpmSolver,
+}
+
+/// The constraint term with the largest bound violation at `x` and that
+/// violation (`None` when evaluation fails).
+fn worst_constraint(compiled: &mut Compiled, x: &[f64]) -> Option<(String, f64)> {
+    let mut out = EvalOutput::new(&compiled.nlp.problem.dims());
+    let request = EvalRequest {
+        constraints: true,
+        ..EvalRequest::default()
+    };
+    compiled.nlp.problem.eval(x, &request, &mut out).ok()?;
+    let bounds = &compiled.nlp.bounds;
+    let violation = |i: usize| {
+        let g = out.constraints.get(i).copied().unwrap_or(0.0);
+        let lo = bounds.g_lower.get(i).copied().unwrap_or(f64::NEG_INFINITY);
+        let hi = bounds.g_upper.get(i).copied().unwrap_or(f64::INFINITY);
+        (lo - g).max(g - hi).max(0.0)
+    };
+    compiled
+        .constraint_terms
+        .iter()
+        .map(|(name, rows)| (name, rows.clone().map(violation).fold(0.0, f64::max)))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(name, v)| (name.clone(), v))
 }
 
 /// The previous solve, for warm starts.
@@ -288,9 +313,10 @@ impl Planner {
                 formulation::ContactEnvironment::Tether { .. }
             );
             let layout = Layout::new(&self.config, self.variant, tether);
-            let params = prep.parameters(&layout, input);
+            let params = prep.parameters(&self.config, &layout, input);
             let x0 = guess::cold_guess(&self.config, &layout, &prep, input, &params);
-            let problem = formulation::build(&self.config, &prep.structure, &layout, &x0)?;
+            let built = formulation::build(&self.config, &prep.structure, &layout, &x0)?;
+            let problem = built.problem;
             let mut bounds = NlpBounds::default();
             problem.bounds(&mut bounds);
             let solver = IpmSolver::new(self.solver_settings(false))
@@ -298,6 +324,7 @@ impl Planner {
             self.compiled = Some(Compiled {
                 structure: prep.structure.clone(),
                 layout,
+                constraint_terms: built.constraint_terms,
                 nlp: PlannerNlp {
                     problem,
                     bounds,
@@ -315,7 +342,7 @@ impl Planner {
             return Err(PlannerError::Model("no compiled model".to_owned()));
         };
         let layout = &compiled.layout;
-        let params = prep.parameters(layout, input);
+        let params = prep.parameters(config, layout, input);
         for (i, p) in params.iter().enumerate() {
             let j = layout.params + i;
             if let (Some(lo), Some(hi)) = (
@@ -372,13 +399,24 @@ impl Planner {
             prep: &prep,
             constraints: compiled.nlp.problem.m(),
         };
-        let (plan, details) = output::assemble(&ctx, &solution.x, stats);
+        let (plan, mut details) = output::assemble(&ctx, &solution.x, stats);
+        if let Some((name, violation)) = worst_constraint(compiled, &solution.x) {
+            details.worst_constraint = name;
+            details.worst_violation = violation;
+        }
         tracing::debug!(
             target: "impact_catching::planner",
             variant = self.variant.name(),
             iterations = solution.iterations,
             status = ?solution.status,
             solve_ms = stats.solve_ms,
+            t0 = prep.t0,
+            contact_time = prep.contact_time,
+            normal_speed = ?details.contact_normal_speed,
+            tangential_speed = ?details.contact_tangential_speed,
+            stiffness = ?details.stiffness,
+            worst_constraint = %details.worst_constraint,
+            worst_violation = details.worst_violation,
             "plan"
         );
         self.previous = converged.then_some(Previous {

@@ -43,6 +43,11 @@ pub struct PlanDetails {
     pub contact_duration: f64,
     /// Object speed and angular speed at the last knot (m/s, rad/s).
     pub final_speed: [f64; 2],
+    /// The constraint (term name) with the largest bound violation at the
+    /// returned point: what a failed solve could not meet.
+    pub worst_constraint: String,
+    /// Its violation (constraint units).
+    pub worst_violation: f64,
 }
 
 fn v3(a: [f64; 3]) -> Vector3<f64> {
@@ -102,6 +107,8 @@ pub(crate) fn assemble(
         workspace_excess: [f64::NEG_INFINITY; 2],
         contact_duration: times.last().copied().unwrap_or(prep.contact_time) - prep.contact_time,
         final_speed: [0.0; 2],
+        worst_constraint: String::new(),
+        worst_violation: 0.0,
     };
     let centres = ctx.config.workspace_centres();
     for (k, centre) in centres.iter().enumerate() {
@@ -113,11 +120,7 @@ pub(crate) fn assemble(
         details.contact_tangential_speed[k] = norm2(&vt).sqrt();
         details.impact_peak_force[k] = vn.max(0.0) * impact_peak_per_speed;
         let mut samples = Vec::with_capacity(l.nf + l.nc + 2);
-        let free_k = if aware {
-            k_soft
-        } else {
-            ctx.config.agnostic_stiffness
-        };
+        let free_k = ctx.config.approach_stiffness;
         let mut note_workspace = |p: &Vector3<f64>| {
             let e = (p - centre).norm() - ctx.config.workspace_radius;
             details.workspace_excess[k] = details.workspace_excess[k].max(e);
@@ -186,6 +189,19 @@ pub(crate) fn assemble(
                 }),
             });
         }
+        // Hold: once the object is at rest the stiffness ramps up to the hold
+        // value, so that the pads keep it still (a stiffer grip adds no impact
+        // once nothing moves).
+        if let Some(last) = samples.last().copied() {
+            let hold = last.stiffness.map(|k| k.max(ctx.config.hold_stiffness));
+            samples.push(PlanSample {
+                t: last.t + ctx.config.hold_ramp_time,
+                velocity: Vector3::zeros(),
+                acceleration: Vector3::zeros(),
+                stiffness: hold,
+                ..last
+            });
+        }
         let c = prep.contacts.get(k);
         arms.push(ArmPlan {
             contact_point_body: c.map_or(Vector3::zeros(), |c| c.point),
@@ -222,6 +238,13 @@ pub(crate) fn assemble(
         object.push(ObjectSample {
             t: times.get(j).copied().unwrap_or(prep.contact_time),
             state,
+        });
+    }
+    // The object held at rest through the stiffness ramp (see the arms' hold).
+    if let Some(last) = object.last().copied() {
+        object.push(ObjectSample {
+            t: last.t + ctx.config.hold_ramp_time,
+            state: last.state,
         });
     }
     let plan = Plan {
