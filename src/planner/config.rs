@@ -143,9 +143,10 @@ pub struct PlannerConfig {
     /// Iteration limit per solve. Default 300.
     pub max_iter: usize,
     /// The IPM's static KKT regularisation (see
-    /// `hybrid_to::IpmSettings::kkt_static_regularisation`). Default 0: exact
-    /// solves, because with the regularised, refined solves the estimated
-    /// swing states of the pipeline stall at a dual error ≈ 1e-3.
+    /// `hybrid_to::IpmSettings::kkt_static_regularisation`). Default 1e-9 (the
+    /// solver's default, plain AMD order with refined solves): every plan of the
+    /// nominal swing converges with it, about 4x faster than with 0 (exact solves on
+    /// the block-respecting order).
     pub kkt_static_regularisation: f64,
     /// How re-plans are solved. Default [`ReplanStrategy::WarmIpm`].
     pub replan: ReplanStrategy,
@@ -190,7 +191,7 @@ impl Default for PlannerConfig {
             speed_smoothing: 0.01,
             tol: 1e-6,
             max_iter: 300,
-            kkt_static_regularisation: 0.0,
+            kkt_static_regularisation: 1e-9,
             replan: ReplanStrategy::WarmIpm,
         }
     }
@@ -314,6 +315,9 @@ impl PlannerConfig {
         }
         if self.agnostic_stiffness > MAX_STIFFNESS {
             return Err(bad("agnostic_stiffness", "exceeds 5000 N/m"));
+        }
+        if self.hold_ramp_time >= 2.0 {
+            return Err(bad("hold_ramp_time", "must be < 2 s (the hold's horizon)"));
         }
         if self.hold_stiffness > MAX_STIFFNESS {
             return Err(bad("hold_stiffness", "exceeds 5000 N/m"));

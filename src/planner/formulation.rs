@@ -91,9 +91,10 @@ impl<T: Scalar> Symbols<'_, T> {
                 p[0], p[1], p[2], z, z, z, v[0], v[1], v[2], w[0], w[1], w[2],
             ]
         } else if j == l.nc {
+            let v = self.par3(param::FINAL_VEL);
             std::array::from_fn(|i| match i {
                 0..6 => self.at(l.final_pose + i),
-                6..9 => z,
+                6..9 => v[i - 6],
                 _ => self.at(l.final_pose + i - 3),
             })
         } else {

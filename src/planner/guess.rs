@@ -68,18 +68,20 @@ pub(crate) fn cold_guess(
             }
         }
     }
+    // Uniform deceleration from the contact velocity to the final one.
+    let vf = prep.final_velocity;
     for j in 1..=layout.nc {
         let tau = j as f64 * dt;
         let travelled = tau - tau * tau / (2.0 * total);
         let left = 1.0 - tau / total;
-        let pos = p + v * travelled;
+        let pos = p + vf * tau + (v - vf) * travelled;
         let euler = w * travelled;
         if j == layout.nc {
             put(&mut x, layout.final_pose, pos.as_slice());
             put(&mut x, layout.final_pose + 3, &[euler.z, euler.y, euler.x]);
             put(&mut x, layout.final_pose + 6, &[0.0; 3]);
         } else if let Some(&at) = layout.state.get(j - 1) {
-            let vel = v * left;
+            let vel = vf + (v - vf) * left;
             let om = w * left;
             let s = [
                 pos.x, pos.y, pos.z, euler.z, euler.y, euler.x, vel.x, vel.y, vel.z, om.x, om.y,

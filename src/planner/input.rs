@@ -36,6 +36,8 @@ pub(crate) struct Prepared {
     pub omega_body: Vector3<f64>,
     pub contacts: [ArmContact; 2],
     pub tension: f64,
+    /// Object velocity at the end of the catch (world, m/s).
+    pub final_velocity: Vector3<f64>,
 }
 
 fn finite3(v: &Vector3<f64>) -> bool {
@@ -212,6 +214,12 @@ pub(crate) fn prepare(
     }
     let rotation = at_contact.orientation.to_rotation_matrix().into_inner();
     let omega_body = rotation.transpose() * at_contact.angular_velocity;
+    // On the conveyor the catch ends moving with the belt (issue #9 judges the
+    // speed relative to the belt); elsewhere at rest.
+    let final_velocity = match input.environment {
+        Environment::Conveyor(c) => c.belt_velocity,
+        _ => Vector3::zeros(),
+    };
     let tension = match input.environment {
         Environment::Tether(t) => consistent_tension(
             &at_contact,
@@ -233,6 +241,7 @@ pub(crate) fn prepare(
         omega_body,
         contacts,
         tension,
+        final_velocity,
     })
 }
 
@@ -295,6 +304,7 @@ impl Prepared {
                 put(at + 3, &normal);
             }
         }
+        put(param::FINAL_VEL, &self.final_velocity);
         if let Some(slot) = p.get_mut(param::DT_FREE) {
             *slot = self.dt_free;
         }

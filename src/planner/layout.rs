@@ -41,9 +41,12 @@ pub(crate) mod param {
     pub const DT_FREE: usize = ARM + 2 * ARM_LEN;
     /// Tether tension at first contact (N).
     pub const TENSION: usize = DT_FREE + 1;
+    /// Object velocity at the last contact knot, world (3): zero, or the
+    /// belt's velocity on the conveyor (the catch moves with the belt).
+    pub const FINAL_VEL: usize = TENSION + 1;
     /// First face plane of the approach: per arm and approach knot, the
     /// predicted pad-centre point and the inward world normal (6 each).
-    pub const PLANES: usize = TENSION + 1;
+    pub const PLANES: usize = FINAL_VEL + 3;
 }
 
 /// Offsets of the variable groups (entries of `x`).
@@ -65,7 +68,8 @@ pub(crate) struct Layout {
     pub pad_v: [Vec<usize>; 2],
     /// `[j − 1]`, contact knots `1..nc` (12 each).
     pub state: Vec<usize>,
-    /// Final pose and body angular velocity (9; v = 0 substituted).
+    /// Final pose and body angular velocity (9; the velocity is the
+    /// [`param::FINAL_VEL`] parameter).
     pub final_pose: usize,
     /// Time step per contact phase.
     pub dt: Vec<usize>,

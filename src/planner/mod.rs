@@ -12,7 +12,8 @@
 //! then stiff; agnostic: one phase) carry the object state
 //! `s = (p, Θ, v, ω)` (`R = R_c R(Θ)`, `Θ` ZYX Euler angles relative to
 //! the predicted attitude at contact, `ω` body), with `s_0` the prediction
-//! at `t_c` and `v_nc = 0` substituted (`ω_nc` penalised, see
+//! at `t_c` and `v_nc` = the final velocity substituted (zero; the belt's on
+//! the conveyor) (`ω_nc` penalised, see
 //! [`PlannerConfig::w_final_spin`]). Per arm `k`, the pad centre is
 //! `x_k` (variables on the approach, the object's material point
 //! `p + R(r_k − ρ ν_k)` in contact) and the contact force is
@@ -53,7 +54,9 @@
 //! # Limitations
 //! - the contact time is the input's (no timing optimisation before contact);
 //! - on the conveyor the belt's support and friction are not modelled during
-//!   contact (the pads hold the object as if lifted off the belt);
+//!   contact: the pads carry the object as if lifted off the belt, and the
+//!   catch ends moving with the belt (issue #9 judges the speed relative to
+//!   it), so the real belt only helps;
 //! - contact points are fixed on the body for the whole contact.
 
 mod config;

@@ -50,6 +50,9 @@ pub struct PlanDetails {
     pub worst_violation: f64,
 }
 
+/// How long after the last contact knot the plan's hold extends (s).
+const HOLD_HORIZON_S: f64 = 2.0;
+
 fn v3(a: [f64; 3]) -> Vector3<f64> {
     Vector3::new(a[0], a[1], a[2])
 }
@@ -192,15 +195,21 @@ pub(crate) fn assemble(
         // Hold: once the object is at rest the stiffness ramps up to the hold
         // value, so that the pads keep it still (a stiffer grip adds no impact
         // once nothing moves).
+        // On the conveyor the hold keeps moving with the belt, for
+        // `HOLD_HORIZON_S` (after that the last sample is held).
         if let Some(last) = samples.last().copied() {
             let hold = last.stiffness.map(|k| k.max(ctx.config.hold_stiffness));
-            samples.push(PlanSample {
-                t: last.t + ctx.config.hold_ramp_time,
-                velocity: Vector3::zeros(),
-                acceleration: Vector3::zeros(),
-                stiffness: hold,
-                ..last
-            });
+            let v = prep.final_velocity;
+            for dt in [ctx.config.hold_ramp_time, HOLD_HORIZON_S] {
+                samples.push(PlanSample {
+                    t: last.t + dt,
+                    position: last.position + v * dt,
+                    velocity: v,
+                    acceleration: Vector3::zeros(),
+                    stiffness: hold,
+                    ..last
+                });
+            }
         }
         let c = prep.contacts.get(k);
         arms.push(ArmPlan {
@@ -240,12 +249,16 @@ pub(crate) fn assemble(
             state,
         });
     }
-    // The object held at rest through the stiffness ramp (see the arms' hold).
+    // The object held through the stiffness ramp (see the arms' hold).
     if let Some(last) = object.last().copied() {
-        object.push(ObjectSample {
-            t: last.t + ctx.config.hold_ramp_time,
-            state: last.state,
-        });
+        for dt in [ctx.config.hold_ramp_time, HOLD_HORIZON_S] {
+            let mut state = last.state;
+            state.position += prep.final_velocity * dt;
+            object.push(ObjectSample {
+                t: last.t + dt,
+                state,
+            });
+        }
     }
     let plan = Plan {
         contact_time: prep.contact_time,
