@@ -6,14 +6,18 @@
 //!
 //! ```text
 //! cargo run --release --example ablation -- [--scenario conveyor|swing|tumble|flying]
-//!     [--trials N] [--out DIR]
+//!     [--trials N] [--threads N] [--out DIR]
 //! ```
-//! Defaults: `swing`, 10 trials, `target/figures/ablation`. Writes `ablation.json`
+//! Defaults: `swing`, 10 trials, 2 threads (runs are independent and spread over the
+//! threads; each run's timing figures are wall clock, so they grow with the threads
+//! sharing the cores, but the simulated outcome does not), `target/figures/ablation`. Writes `ablation.json`
 //! (`{"trials", "aware": {"success_rate", "median_peak_force_n"}, "agnostic": {...}}`,
 //! the peak force of a trial being the larger of the two arms' peaks) and
 //! `ablation.svg` (peak force per trial for both planners, caught filled, missed hollow).
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 
 use anyhow::{anyhow, bail, Result};
 use impact_catching::pipeline::{median, CatchingSystem, SystemSettings};
@@ -54,6 +58,7 @@ fn summarise(trials: &[Trial]) -> VariantSummary {
 fn main() -> Result<()> {
     let mut scenario = Scenario::Swing;
     let mut trials = 10usize;
+    let mut threads = 2usize;
     let mut out = PathBuf::from("target/figures/ablation");
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
@@ -63,36 +68,61 @@ fn main() -> Result<()> {
                 scenario = value()?.parse().map_err(|e| anyhow!("--scenario: {e:?}"))?
             }
             "--trials" => trials = value()?.parse()?,
+            "--threads" => threads = value()?.parse()?,
             "--out" => out = value()?.into(),
             other => bail!("unknown argument {other}"),
         }
     }
-    let mut results: [Vec<Trial>; 2] = [Vec::new(), Vec::new()];
     let variants = [PlannerVariant::Aware, PlannerVariant::Agnostic];
-    for trial in 0..trials {
-        let seed = 1000 + trial as u64;
-        let setup = scenario.randomised(seed);
-        for (v, variant) in variants.iter().enumerate() {
-            let run =
-                CatchingSystem::new(&setup, *variant, seed, SystemSettings::default())?.run()?;
-            let peak = run.report.peak_force_n[0].max(run.report.peak_force_n[1]);
-            results[v].push((run.report.caught, peak));
+    // Every (trial, variant) run is independent: spread them over `threads`.
+    let jobs: Vec<(usize, usize)> = (0..trials).flat_map(|t| [(t, 0), (t, 1)]).collect();
+    let next = AtomicUsize::new(0);
+    let done: Mutex<Vec<Option<Trial>>> = Mutex::new(vec![None; jobs.len()]);
+    std::thread::scope(|scope| -> Result<()> {
+        let workers: Vec<_> = (0..threads.max(1))
+            .map(|_| {
+                scope.spawn(|| -> Result<()> {
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(&(trial, v)) = jobs.get(i) else {
+                            return Ok(());
+                        };
+                        let seed = 1000 + trial as u64;
+                        let setup = scenario.randomised(seed);
+                        let run = CatchingSystem::new(
+                            &setup,
+                            variants[v],
+                            seed,
+                            SystemSettings::default(),
+                        )?
+                        .run()?;
+                        let peak = run.report.peak_force_n[0].max(run.report.peak_force_n[1]);
+                        let outcome = run
+                            .outcome
+                            .failure
+                            .map_or("caught".to_owned(), |f| format!("{f:?}"));
+                        println!(
+                            "  trial {trial:3} {:8}: {outcome:12} peak {peak:7.1} N",
+                            variants[v].name()
+                        );
+                        if let Ok(mut d) = done.lock() {
+                            if let Some(slot) = d.get_mut(i) {
+                                *slot = Some((run.report.caught, peak));
+                            }
+                        }
+                    }
+                })
+            })
+            .collect();
+        for w in workers {
+            w.join().map_err(|_| anyhow!("a worker panicked"))??;
         }
-        println!(
-            "  trial {trial:3}: aware {} {:7.1} N | agnostic {} {:7.1} N",
-            if results[0][trial].0 {
-                "caught"
-            } else {
-                "missed"
-            },
-            results[0][trial].1,
-            if results[1][trial].0 {
-                "caught"
-            } else {
-                "missed"
-            },
-            results[1][trial].1,
-        );
+        Ok(())
+    })?;
+    let done = done.into_inner().map_err(|_| anyhow!("poisoned results"))?;
+    let mut results: [Vec<Trial>; 2] = [Vec::new(), Vec::new()];
+    for (&(_, v), r) in jobs.iter().zip(done) {
+        results[v].push(r.ok_or_else(|| anyhow!("a trial did not finish"))?);
     }
     let ablation = Ablation {
         trials,
