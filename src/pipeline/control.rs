@@ -333,7 +333,29 @@ impl DualArmController {
     /// [`PipelineError::InvalidInput`] for a plan without two non-empty arms or a
     /// non-finite `t`; set-point and IK errors.
     pub fn tick(&mut self, plan: &Plan, t: f64) -> Result<ControlTick> {
+        self.tick_following(plan, t, None)
+    }
+
+    /// As [`Self::tick`], with each arm's in-contact samples (soft and stiff modes)
+    /// moved by `offsets[k]` (world, m): the normal part of the object's deviation from
+    /// its planned pose at the contact point, so that the pads keep squeezing where the
+    /// contact faces really are while still resisting the object's tangential motion.
+    ///
+    /// # Errors
+    /// As [`Self::tick`].
+    pub fn tick_following(
+        &mut self,
+        plan: &Plan,
+        t: f64,
+        offsets: Option<&[Vector3<f64>; 2]>,
+    ) -> Result<ControlTick> {
         let dt = self.settings.dt_s;
+        let follow = |mut s: PlanSample, k: usize| {
+            if let (Some(o), true) = (offsets, s.mode != ContactMode::Free) {
+                s.position += o[k];
+            }
+            s
+        };
         let mut now = [None; 2];
         let mut next = [None; 2];
         for k in 0..2 {
@@ -347,8 +369,8 @@ impl DualArmController {
                     "empty arm plan or non-finite time",
                 ));
             };
-            now[k] = Some(setpoint_from_sample(&a, &self.settings)?);
-            next[k] = Some(setpoint_from_sample(&b, &self.settings)?);
+            now[k] = Some(setpoint_from_sample(&follow(a, k), &self.settings)?);
+            next[k] = Some(setpoint_from_sample(&follow(b, k), &self.settings)?);
         }
         match (now, next) {
             ([Some(a0), Some(a1)], [Some(b0), Some(b1)]) => {

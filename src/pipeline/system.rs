@@ -20,7 +20,7 @@
 use std::time::Instant;
 
 use iiwa_driver::JointVector;
-use nalgebra::Vector3;
+use nalgebra::{Isometry3, Translation3, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -49,6 +49,12 @@ pub struct SystemSettings {
     pub replan_cutoff_s: f64,
     /// Run length (s); `None`: the scenario's duration. Default `None`.
     pub duration_s: Option<f64>,
+    /// After first contact, move the plan's contact samples along the contact normals
+    /// by the object's estimated deviation from its planned pose (see
+    /// [`DualArmController::tick_following`]). Default true: the contact plan is open
+    /// loop (re-plans stop at contact), and an object that drifts a few centimetres
+    /// sideways would otherwise slip out of the squeeze.
+    pub object_feedback: bool,
     /// Stiffness holding the pads before the first plan (N/m). Default 2000.
     pub hold_stiffness_n_m: f64,
     /// Perception settings.
@@ -72,6 +78,7 @@ impl Default for SystemSettings {
             replan: true,
             replan_cutoff_s: 0.03,
             duration_s: None,
+            object_feedback: true,
             hold_stiffness_n_m: 2000.0,
             perception: PerceptionSettings::default(),
             control: ControlSettings::default(),
@@ -248,6 +255,42 @@ impl CatchRun {
     }
 }
 
+/// Fraction of the object's normal deviation the pads follow: half keeps contact
+/// through twice the drift a fixed squeeze tolerates while the squeeze still
+/// centres the object (following fully leaves its position along the squeeze axis
+/// uncontrolled, and it drifts).
+const FOLLOW_GAIN: f64 = 0.5;
+
+/// The plan's object pose at `t`: positions interpolated linearly and attitudes
+/// spherically between the object samples, held outside them.
+fn planned_object_pose(plan: &Plan, t: f64) -> Option<Isometry3<f64>> {
+    let samples = &plan.object;
+    let pose = |s: &crate::plan::ObjectSample| {
+        Isometry3::from_parts(Translation3::from(s.state.position), s.state.orientation)
+    };
+    let first = samples.first()?;
+    let last = samples.last()?;
+    if !t.is_finite() {
+        return None;
+    }
+    if t <= first.t {
+        return Some(pose(first));
+    }
+    if t >= last.t {
+        return Some(pose(last));
+    }
+    let right = samples.partition_point(|s| s.t <= t);
+    let (a, b) = (samples.get(right - 1)?, samples.get(right)?);
+    let span = b.t - a.t;
+    let w = if span > 0.0 { (t - a.t) / span } else { 0.0 };
+    let position = a.state.position.lerp(&b.state.position, w);
+    let orientation = a.state.orientation.slerp(&b.state.orientation, w);
+    Some(Isometry3::from_parts(
+        Translation3::from(position),
+        orientation,
+    ))
+}
+
 /// The catching system for one scenario run.
 pub struct CatchingSystem<L: JointLink = DirectLink> {
     settings: SystemSettings,
@@ -360,6 +403,12 @@ impl<L: JointLink> CatchingSystem<L> {
         &self.world
     }
 
+    /// Perception (filter, contacts, predictions).
+    #[must_use]
+    pub fn perception(&self) -> &Perception {
+        &self.perception
+    }
+
     /// The plan being followed.
     #[must_use]
     pub fn plan(&self) -> Option<&Plan> {
@@ -397,7 +446,14 @@ impl<L: JointLink> CatchingSystem<L> {
             self.observe_and_plan()?;
         }
         let tick = match &self.plan {
-            Some(plan) => self.controller.tick(plan, t)?,
+            Some(plan) => {
+                let offsets = if self.in_contact && self.settings.object_feedback {
+                    self.contact_offsets(plan, t)
+                } else {
+                    None
+                };
+                self.controller.tick_following(plan, t, offsets.as_ref())?
+            }
             None => {
                 let mut hold = self.controller.hold_setpoints(t);
                 for h in &mut hold {
@@ -456,6 +512,26 @@ impl<L: JointLink> CatchingSystem<L> {
             }
         }
         Ok(tick)
+    }
+
+    /// Per arm, the normal part (along the planned contact normal) of the displacement
+    /// of its contact point from the plan's object pose at `t` to the estimated one
+    /// (the newest estimate), times [`FOLLOW_GAIN`]; `None` without an estimate or
+    /// planned object samples.
+    fn contact_offsets(&self, plan: &Plan, t: f64) -> Option<[Vector3<f64>; 2]> {
+        let estimate = self.perception.estimate()?;
+        let planned = planned_object_pose(plan, t)?;
+        let s = &estimate.state;
+        let measured = Isometry3::from_parts(Translation3::from(s.position), s.orientation);
+        let mut offsets = [Vector3::zeros(); 2];
+        for (k, offset) in offsets.iter_mut().enumerate() {
+            let arm = plan.arms.get(k)?;
+            let point = nalgebra::Point3::from(arm.contact_point_body);
+            let delta = measured.transform_point(&point) - planned.transform_point(&point);
+            let normal = planned.rotation * arm.contact_normal_body;
+            *offset = normal * (normal.dot(&delta) * FOLLOW_GAIN);
+        }
+        Some(offsets)
     }
 
     /// Observes, and plans or re-plans when due.

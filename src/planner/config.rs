@@ -90,7 +90,10 @@ pub struct PlannerConfig {
     /// switches to its soft-mode stiffness at the planned contact.
     pub approach_stiffness: f64,
     /// Stiffness the pads ramp up to after the last contact knot, when the object
-    /// is at rest (N/m). Default 3000; the plan's last stiffness is kept if higher.
+    /// is at rest (N/m), on each world axis weighted by `1 − n_axis²` (`n` the contact
+    /// normal): stiff across the normal to hold the object still, unchanged along it
+    /// so that the squeeze stays tolerant of position errors. Default 3000; the plan's
+    /// last stiffness is kept if higher.
     pub hold_stiffness: f64,
     /// Duration of that ramp (s). Default 0.1.
     pub hold_ramp_time: f64,

@@ -198,7 +198,16 @@ pub(crate) fn assemble(
         // On the conveyor the hold keeps moving with the belt, for
         // `HOLD_HORIZON_S` (after that the last sample is held).
         if let Some(last) = samples.last().copied() {
-            let hold = last.stiffness.map(|k| k.max(ctx.config.hold_stiffness));
+            // Stiffer only across the contact normal: along it the squeeze stays
+            // soft, so that a centimetre of position error does not open the
+            // contact (at 3000 N/m a 30 N squeeze is only 1 cm deep).
+            let end = sym.state(l.nc);
+            let normal =
+                m3(&sym.rotation(&end)) * prep.contacts.get(k).map_or(Vector3::x(), |c| c.normal);
+            let hold = Vector3::from_fn(|axis, _| {
+                let across = 1.0 - normal[axis] * normal[axis];
+                last.stiffness[axis].max(ctx.config.hold_stiffness * across)
+            });
             let v = prep.final_velocity;
             for dt in [ctx.config.hold_ramp_time, HOLD_HORIZON_S] {
                 samples.push(PlanSample {
