@@ -53,7 +53,9 @@ pub struct ControlSettings {
     /// Add the dynamic feed-forward `(m ẍ + D ẋ)/K`. Default true.
     pub feedforward: bool,
     /// Weight of the pad-orientation task (keeps the wrist near its start
-    /// orientation; the pads are spheres). Default 0.1.
+    /// orientation; the pads are spheres, so this only regularises). Default 0.01: at
+    /// 0.1 the wrist's orientation task costs a third of the pads' speed toward the
+    /// bases (0.75 instead of 1.1 m/s).
     pub orientation_weight: f64,
     /// Differential-IK settings. Default as `IkSettings::default()` with the linear
     /// speed cap raised to 3 m/s (the flying catch needs > 2 m/s).
@@ -76,7 +78,7 @@ impl Default for ControlSettings {
             max_stiffness_n_m: 5000.0,
             max_setpoint_offset_m: 0.25,
             feedforward: true,
-            orientation_weight: 0.1,
+            orientation_weight: 0.01,
             ik,
             rest: JointVector::from([0.0, 0.6, 0.0, -1.5, 0.0, 0.9, 0.0]),
         }
@@ -331,7 +333,29 @@ impl DualArmController {
     /// [`PipelineError::InvalidInput`] for a plan without two non-empty arms or a
     /// non-finite `t`; set-point and IK errors.
     pub fn tick(&mut self, plan: &Plan, t: f64) -> Result<ControlTick> {
+        self.tick_following(plan, t, None)
+    }
+
+    /// As [`Self::tick`], with each arm's in-contact samples (soft and stiff modes)
+    /// moved by `offsets[k]` (world, m): the normal part of the object's deviation from
+    /// its planned pose at the contact point, so that the pads keep squeezing where the
+    /// contact faces really are while still resisting the object's tangential motion.
+    ///
+    /// # Errors
+    /// As [`Self::tick`].
+    pub fn tick_following(
+        &mut self,
+        plan: &Plan,
+        t: f64,
+        offsets: Option<&[Vector3<f64>; 2]>,
+    ) -> Result<ControlTick> {
         let dt = self.settings.dt_s;
+        let follow = |mut s: PlanSample, k: usize| {
+            if let (Some(o), true) = (offsets, s.mode != ContactMode::Free) {
+                s.position += o[k];
+            }
+            s
+        };
         let mut now = [None; 2];
         let mut next = [None; 2];
         for k in 0..2 {
@@ -345,8 +369,8 @@ impl DualArmController {
                     "empty arm plan or non-finite time",
                 ));
             };
-            now[k] = Some(setpoint_from_sample(&a, &self.settings)?);
-            next[k] = Some(setpoint_from_sample(&b, &self.settings)?);
+            now[k] = Some(setpoint_from_sample(&follow(a, k), &self.settings)?);
+            next[k] = Some(setpoint_from_sample(&follow(b, k), &self.settings)?);
         }
         match (now, next) {
             ([Some(a0), Some(a1)], [Some(b0), Some(b1)]) => {
