@@ -1,7 +1,9 @@
 //! Reference MMTO, aware A: cold solve from the §3.6 guess, primal-dual
 //! warm solve of the first perturbed state from the nominal solution, and
 //! one SQP real-time iteration for that perturbed state from the nominal
-//! solution (active-set QPs, and Clarabel QPs for comparison).
+//! solution (active-set QPs, and Clarabel QPs for comparison), and RTI
+//! tracking: the state moves by 1/20 of that perturbation per call and each
+//! call continues from the previous call's point.
 //! Short runs: the machine is shared.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -59,7 +61,74 @@ fn bench(c: &mut Criterion) {
     ] {
         bench_rti(&mut group, name, qp, &nominal);
     }
+    bench_rti_tracking(&mut group, &nominal);
     group.finish();
+}
+
+/// The state on the segment from the nominal state towards [`PERTURBED`]:
+/// a triangle wave of period 40 calls, 1/20 of the segment per call.
+fn tracked_state(call: u64) -> [f64; 12] {
+    let nominal = Scenario::A.initial_state();
+    let phase = call % 40;
+    let t = if phase <= 20 { phase } else { 40 - phase } as f64 / 20.0;
+    let mut s = nominal;
+    for ((si, &n), &p) in s.iter_mut().zip(&nominal).zip(&PERTURBED) {
+        *si = n + t * (p - n);
+    }
+    s
+}
+
+/// Real-time iterations in a loop: one call per new state, warm from the
+/// previous call (no reset).
+fn bench_rti_tracking(
+    group: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    nominal: &Solution,
+) {
+    let Ok(mmto) = ReferenceMmto::new(Variant::Aware, Scenario::A) else {
+        return;
+    };
+    let start = mmto.warm_start(nominal);
+    let Ok(mut rti) = SqpRti::with_start(mmto, &start, SqpSettings::default()) else {
+        eprintln!("RTI tracking: set-up failed");
+        return;
+    };
+    let mut call = 0_u64;
+    for _ in 0..40 {
+        call += 1;
+        if rti
+            .problem_mut()
+            .set_initial_state(tracked_state(call))
+            .is_err()
+        {
+            return;
+        }
+        let r = rti.step();
+        if call % 10 == 0 {
+            eprintln!(
+                "RTI tracking call {call}: {:?} total, {:?} evaluation, {:?} QP, {} QP iterations, {:?}, KKT {:.2e}, step {:.2e}",
+                r.elapsed, r.evaluation, r.qp_solve, r.qp_iterations, r.status, r.kkt.overall, r.step_norm
+            );
+        }
+    }
+    group.bench_function("sqp_rti_tracking_step", |b| {
+        b.iter_custom(|iters| {
+            let mut total = Duration::ZERO;
+            for _ in 0..iters {
+                call += 1;
+                if rti
+                    .problem_mut()
+                    .set_initial_state(tracked_state(call))
+                    .is_err()
+                {
+                    break;
+                }
+                let t = Instant::now();
+                black_box(rti.step());
+                total += t.elapsed();
+            }
+            total
+        })
+    });
 }
 
 /// One real-time iteration for the perturbed state, each from the nominal

@@ -487,7 +487,7 @@ impl ActiveSetQp {
                 norm = norm.max(r.abs());
             }
             self.residual_norm = norm;
-            if norm <= 1e-13 * rhs_norm || norm > 0.9 * previous {
+            if norm <= 1e-11 * rhs_norm || norm > 0.9 * previous {
                 break;
             }
             previous = norm;

@@ -7,21 +7,26 @@
 //! subject to  g_l ≤ g(x) + J(x) d ≤ g_u,   x_l ≤ x + d ≤ x_u
 //! ```
 //!
-//! with `H` the exact Hessian of `L = σ f + λᵀ g` made positive definite
-//! (each candidate tested by an `LDLᵀ` factorisation): `H` itself if it is;
-//! else `H + ρ (J_Aᵀ J_A + I_A)` on the predicted active set `A` (equalities,
-//! fixed variables, inequalities and bounds with non-negligible multipliers),
-//! with the matching linear term so that the added `½ ρ ‖J_A d − r_A‖²`
-//! vanishes with its gradient where the predicted constraints hold — the QP's
-//! solution is unchanged when the prediction is right, so a Hessian positive
-//! definite only on the constraints' null space keeps its Newton step; else
-//! `H + δ I` with `δ` on Ipopt's ladder. The alternative is a damped-BFGS
-//! approximation
-//! ([`HessianMode`]). The QP goes to Clarabel in cone form (zero cone for
-//! equalities and fixed variables, non-negative cone for each finite side of
-//! each inequality and bound). The matrices are laid out once and updated in
-//! place, so Clarabel's set-up runs once per problem. The QP multipliers are
-//! the new `λ, z`.
+//! with `H` the exact Hessian of `L = σ f + λᵀ g` (or a damped-BFGS
+//! approximation, [`HessianMode`]).
+//!
+//! QP sub-problems ([`QpSolverKind`]): by default the crate's primal-dual
+//! active-set solver ([`crate::solvers::qp::ActiveSetQp`]) on the sparse KKT
+//! matrix, warm-started from the previous QP's working set (seeded from the
+//! start multipliers), with `H` as it is: the KKT inertia decides on a
+//! diagonal shift. If that QP is not solved (iteration limit, numerical
+//! trouble, an inconsistent linearisation) or its multipliers exceed the
+//! elastic penalty, the iteration takes the Clarabel path. There `H̃` is `H`
+//! made positive definite (each candidate tested by an `LDLᵀ` factorisation):
+//! `H` itself if it is; else `H + ρ (J_Aᵀ J_A + I_A)` on the predicted active
+//! set `A` (equalities, fixed variables, inequalities and bounds with
+//! non-negligible multipliers), with the matching linear term so that the
+//! added `½ ρ ‖J_A d − r_A‖²` vanishes with its gradient where the predicted
+//! constraints hold; else `H + δ I` with `δ` on Ipopt's ladder. The QP goes to
+//! Clarabel in cone form (zero cone for equalities and fixed variables,
+//! non-negative cone for each finite side of each inequality and bound). The
+//! matrices are laid out once and updated in place, so Clarabel's set-up runs
+//! once per problem. The QP multipliers are the new `λ, z`.
 //!
 //! Globalisation: backtracking on the l1 exact-penalty merit
 //! `φ(x) = σ f(x) + ν ‖viol g(x)‖₁` (penalty `ν ≥ 1.1 ‖λ_QP‖∞`, raised by
@@ -50,12 +55,12 @@
 //! problem whose bounds or parameters changed in between.
 //!
 //! # Limitations
-//! - Clarabel needs a convex QP, so the Hessian is made positive definite on
-//!   the whole space; where the active set is mispredicted the `δ I` shift
-//!   is used and convergence slows from superlinear towards linear.
-//! - Clarabel is an interior-point QP solver: it cannot warm-start from the
-//!   previous QP's active set, so each QP costs ~10–20 sparse
-//!   factorisations of the QP's KKT matrix.
+//! - Each working-set change of the active-set QP refactorises the whole KKT
+//!   matrix; one factorisation is the floor of an RTI step's cost.
+//! - On the Clarabel path the Hessian is made positive definite on the
+//!   whole space (Clarabel needs a convex QP), and Clarabel, an
+//!   interior-point solver, cannot warm-start: each QP costs ~10–30 sparse
+//!   factorisations.
 //! - Damped BFGS is dense (`O(n²)` memory and work per iteration).
 //! - Bounds are never relaxed: the elastic mode applies to general
 //!   constraints only.

@@ -28,7 +28,8 @@ pub struct RtiReport {
     pub objective: f64,
     /// Max-norm of the last step taken (0 if none).
     pub step_norm: f64,
-    /// Interior-point iterations of the QP solver in this call.
+    /// QP solver iterations in this call (working sets factorised on the
+    /// active-set path, interior-point iterations on Clarabel's).
     pub qp_iterations: u64,
     /// Wall time of the call.
     pub elapsed: Duration,
