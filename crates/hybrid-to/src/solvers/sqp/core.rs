@@ -901,33 +901,53 @@ impl Core {
     /// inertia decides on a shift); `false` when it fails or its multipliers
     /// exceed the elastic penalty (the caller then takes the Clarabel path).
     fn active_set_step(&mut self) -> bool {
-        let Some(active) = self.active_set.as_mut() else {
+        let t = Instant::now();
+        let Some(solved) = self.run_active_set(false) else {
             return false;
         };
-        let t = Instant::now();
+        self.stats.linear_solve += t.elapsed();
+        let lambda_max = self.step.lambda.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        if !solved || lambda_max > self.settings.elastic_penalty {
+            return false;
+        }
+        self.last_delta = self.active_set.as_ref().map_or(0.0, ActiveSetStep::shift);
+        self.rho = 0.0;
+        self.normal_qp_infeasible = false;
+        self.q_values.copy_from_slice(&self.grad_s);
+        true
+    }
+
+    /// Solves the active-set QP linearised at `x` into `self.step`, or with
+    /// `correction` the second-order correction (constraints re-centred in
+    /// `work_m`, the step's factorisation reused) into `self.soc_sol`.
+    /// `None` without an active-set path, else whether it solved.
+    fn run_active_set(&mut self, correction: bool) -> Option<bool> {
+        let mut active = self.active_set.take()?;
+        let mut out = std::mem::take(if correction {
+            &mut self.soc_sol
+        } else {
+            &mut self.step
+        });
         let input = StepInput {
             hessian: &self.eval.hessian,
             gradient: &self.grad_s,
             jacobian: &self.jac_s,
-            constraints: &self.g_s,
+            constraints: if correction { &self.work_m } else { &self.g_s },
             g_lower: &self.g_lower_s,
             g_upper: &self.g_upper_s,
             x: &self.x,
             x_lower: &self.bounds.x_lower,
             x_upper: &self.bounds.x_upper,
         };
-        let solved = active.solve(&input, false, &mut self.step);
-        self.stats.qp_iterations += u64::from(self.step.iterations);
-        self.stats.linear_solve += t.elapsed();
-        let lambda_max = self.step.lambda.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-        if !solved || lambda_max > self.settings.elastic_penalty {
-            return false;
+        let solved = active.solve(&input, correction, &mut out);
+        self.stats.qp_iterations += u64::from(out.iterations);
+        if correction {
+            self.soc_sol = out;
+        } else {
+            self.step = out;
         }
-        self.last_delta = active.shift();
-        self.rho = 0.0;
-        self.normal_qp_infeasible = false;
-        self.q_values.copy_from_slice(&self.grad_s);
-        true
+        self.active_set = Some(active);
+        Some(solved)
     }
 
     /// Solves the step QP: on the active-set path if configured (unless
@@ -1118,20 +1138,8 @@ impl Core {
             self.work_m[r] -= v * self.step.step[c];
         }
         let t = Instant::now();
-        if let (true, Some(active)) = (self.active_set_used, self.active_set.as_mut()) {
-            let input = StepInput {
-                hessian: &self.eval.hessian,
-                gradient: &self.grad_s,
-                jacobian: &self.jac_s,
-                constraints: &self.work_m,
-                g_lower: &self.g_lower_s,
-                g_upper: &self.g_upper_s,
-                x: &self.x,
-                x_lower: &self.bounds.x_lower,
-                x_upper: &self.bounds.x_upper,
-            };
-            let solved = active.solve(&input, true, &mut self.soc_sol);
-            self.stats.qp_iterations += u64::from(self.soc_sol.iterations);
+        if self.active_set_used {
+            let solved = self.run_active_set(true).unwrap_or(false);
             self.stats.linear_solve += t.elapsed();
             if !solved {
                 return None;
