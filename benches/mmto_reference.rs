@@ -103,7 +103,7 @@ fn bench_rti_tracking(
             return;
         }
         let r = rti.step();
-        if call % 10 == 0 {
+        if call.is_multiple_of(10) {
             eprintln!(
                 "RTI tracking call {call}: {:?} total, {:?} evaluation, {:?} QP, {} QP iterations, {:?}, KKT {:.2e}, step {:.2e}",
                 r.elapsed, r.evaluation, r.qp_solve, r.qp_iterations, r.status, r.kkt.overall, r.step_norm

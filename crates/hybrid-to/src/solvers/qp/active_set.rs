@@ -236,8 +236,9 @@ impl ActiveSetQp {
 
     /// Seeds the working set from multipliers: a row whose multiplier exceeds
     /// `threshold` in magnitude is held at the side its sign names.
-    /// `bound_multipliers[j]` is `z_u − z_l` of variable `j`. Wrong lengths
-    /// leave the working set unchanged.
+    /// `bound_multipliers[j]` is `z_u − z_l` of variable `j`. A restart: the
+    /// remembered Hessian shift is forgotten too. Wrong lengths leave the
+    /// working set unchanged.
     pub fn seed_working_set(
         &mut self,
         constraint_multipliers: &[f64],
@@ -264,6 +265,7 @@ impl ActiveSetQp {
             self.state[m + k] = side(bound_multipliers[j]);
         }
         self.factor_valid = false;
+        self.last_shift = 0.0;
     }
 
     /// Working-set iterations (factorised working sets) of the last solve.
