@@ -30,6 +30,8 @@ pub(crate) struct ActiveSetStep {
     d_upper: Vec<f64>,
     hess_rows: Vec<usize>,
     hess_cols: Vec<usize>,
+    /// `z_u − z_l` for seeding.
+    bound_work: Vec<f64>,
 }
 
 impl ActiveSetStep {
@@ -52,6 +54,7 @@ impl ActiveSetStep {
             d_upper: vec![0.0; dims.n],
             hess_rows: dims.hessian.rows.clone(),
             hess_cols: dims.hessian.cols.clone(),
+            bound_work: vec![0.0; dims.n],
         })
     }
 
@@ -104,8 +107,11 @@ impl ActiveSetStep {
         z_upper: &[f64],
         threshold: f64,
     ) {
-        let bound: Vec<f64> = z_upper.iter().zip(z_lower).map(|(u, l)| u - l).collect();
-        self.qp.seed_working_set(lambda, &bound, threshold);
+        for ((b, &u), &l) in self.bound_work.iter_mut().zip(z_upper).zip(z_lower) {
+            *b = u - l;
+        }
+        self.qp
+            .seed_working_set(lambda, &self.bound_work, threshold);
     }
 
     /// The Hessian shift of the last solve.
