@@ -638,9 +638,8 @@ mod tests {
         }
     }
 
-    /// min ½(d₀² + d₁²) − 2 d₀ − d₁ s.t. d₀ + d₁ = 1, 0 ≤ d ≤ 0.8.
-    #[test]
-    fn bounds_and_an_equality_are_found_and_warm_start_needs_one_factorisation() {
+    /// A solver for 2 variables (diagonal `H`) and one row on `cols`.
+    fn two_variables_one_row(cols: Vec<usize>, bounded: Vec<bool>) -> ActiveSetQp {
         let structure = QpStructure {
             n: 2,
             m: 1,
@@ -648,12 +647,18 @@ mod tests {
             constraints: SparsityPattern {
                 nrows: 1,
                 ncols: 2,
-                rows: vec![0, 0],
-                cols: vec![0, 1],
+                rows: vec![0; cols.len()],
+                cols,
             },
-            bounded: vec![true, true],
+            bounded,
         };
-        let mut qp = ActiveSetQp::new(&structure, ActiveSetSettings::default()).expect("set-up");
+        ActiveSetQp::new(&structure, ActiveSetSettings::default()).expect("set-up")
+    }
+
+    /// min ½(d₀² + d₁²) − 2 d₀ − d₁ s.t. d₀ + d₁ = 1, 0 ≤ d ≤ 0.8.
+    #[test]
+    fn bounds_and_an_equality_are_found_and_warm_start_needs_one_factorisation() {
+        let mut qp = two_variables_one_row(vec![0, 1], vec![true, true]);
         let values = QpValues {
             hessian: &[1.0, 1.0],
             gradient: &[-2.0, -1.0],
@@ -682,19 +687,7 @@ mod tests {
     /// no shift once the constraint is in the working set.
     #[test]
     fn indefinite_hessian_is_shifted_only_when_needed() {
-        let structure = QpStructure {
-            n: 2,
-            m: 1,
-            hessian: diagonal(2),
-            constraints: SparsityPattern {
-                nrows: 1,
-                ncols: 2,
-                rows: vec![0],
-                cols: vec![1],
-            },
-            bounded: vec![false, false],
-        };
-        let mut qp = ActiveSetQp::new(&structure, ActiveSetSettings::default()).expect("set-up");
+        let mut qp = two_variables_one_row(vec![1], vec![false, false]);
         let inf = f64::INFINITY;
         // min ½(d₀² − d₁²) s.t. d₁ = 0.5: the working set makes it convex.
         let values = QpValues {

@@ -99,17 +99,18 @@ impl ActiveSetStep {
         true
     }
 
-    /// Seeds the working set from (scaled) multipliers above `threshold`.
-    pub(crate) fn seed(
-        &mut self,
-        lambda: &[f64],
-        z_lower: &[f64],
-        z_upper: &[f64],
-        threshold: f64,
-    ) {
+    /// Seeds the working set from (scaled) multipliers above `relative`
+    /// times the largest of them (at least `relative`).
+    pub(crate) fn seed(&mut self, lambda: &[f64], z_lower: &[f64], z_upper: &[f64], relative: f64) {
+        let largest = lambda
+            .iter()
+            .chain(z_lower)
+            .chain(z_upper)
+            .fold(0.0_f64, |a, v| a.max(v.abs()));
         for ((b, &u), &l) in self.bound_work.iter_mut().zip(z_upper).zip(z_lower) {
             *b = u - l;
         }
+        let threshold = relative * largest.max(1.0);
         self.qp
             .seed_working_set(lambda, &self.bound_work, threshold);
     }

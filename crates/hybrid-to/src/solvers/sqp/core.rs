@@ -884,17 +884,14 @@ impl Core {
     /// Seeds the active-set QP's working set from the current multipliers
     /// (those above the active-set prediction's threshold).
     fn seed_active_set(&mut self) {
-        let Some(active) = self.active_set.as_mut() else {
-            return;
-        };
-        let lmax = self
-            .lambda
-            .iter()
-            .chain(&self.z_lower)
-            .chain(&self.z_upper)
-            .fold(0.0_f64, |a, v| a.max(v.abs()));
-        let threshold = ACTIVE_MULTIPLIER * lmax.max(1.0);
-        active.seed(&self.lambda, &self.z_lower, &self.z_upper, threshold);
+        if let Some(active) = self.active_set.as_mut() {
+            active.seed(
+                &self.lambda,
+                &self.z_lower,
+                &self.z_upper,
+                ACTIVE_MULTIPLIER,
+            );
+        }
     }
 
     /// The step QP on the active-set path (no convexification: the KKT
@@ -969,23 +966,15 @@ impl Core {
 
     /// Seeds the active-set working set from the last step's multipliers.
     fn seed_from_step(&mut self) {
-        let Some(active) = self.active_set.as_mut() else {
-            return;
-        };
-        let lmax = self
-            .step
-            .lambda
-            .iter()
-            .chain(&self.step.z_lower)
-            .chain(&self.step.z_upper)
-            .fold(0.0_f64, |a, v| a.max(v.abs()));
-        let threshold = ACTIVE_MULTIPLIER * lmax.max(1.0);
-        active.seed(
-            &self.step.lambda,
-            &self.step.z_lower,
-            &self.step.z_upper,
-            threshold,
-        );
+        if let Some(active) = self.active_set.as_mut() {
+            let step = &self.step;
+            active.seed(
+                &step.lambda,
+                &step.z_lower,
+                &step.z_upper,
+                ACTIVE_MULTIPLIER,
+            );
+        }
     }
 
     /// The Clarabel path of [`Self::compute_step`].
