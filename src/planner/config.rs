@@ -70,14 +70,16 @@ pub struct PlannerConfig {
     /// at the pads mid-reach when they retract toward the bases, the direction the
     /// objects come from; a faster plan is one the IK cannot follow.
     pub max_pad_speed: f64,
-    /// Before contact, each pad stays outside its predicted contact face by
+    /// Before contact (aware variant; the agnostic one only stays outside the face),
+    /// each pad stays outside its predicted contact face by
     /// `min(approach_standoff, a (t_c − t)²/2)` with `a` =
     /// [`Self::approach_deceleration`] (m). Default 0.03: the pad closes the last
     /// gap along the normal on a profile it can track, arriving at rest relative to
     /// the face; a contact-time error `δt` means touching at about `a δt`.
     pub approach_standoff: f64,
-    /// Normal deceleration of the final approach (m/s²). Default 2.0 (the 3 cm
-    /// standoff is closed in the last 0.17 s).
+    /// Normal deceleration of the final approach (m/s²). Default 0.5 (the 3 cm
+    /// standoff is closed in the last 0.35 s; a pad that touches `e` early arrives at
+    /// about `√(2 a e)`, 0.07 m/s for 5 mm).
     pub approach_deceleration: f64,
     /// The standoff applies at approach knots where the predicted CoM is within this
     /// distance of its position at contact (m). Default 0.3; farther away the
@@ -173,7 +175,7 @@ impl Default for PlannerConfig {
             pad_radius: 0.02,
             max_pad_speed: 1.0,
             approach_standoff: 0.03,
-            approach_deceleration: 2.0,
+            approach_deceleration: 0.5,
             approach_guard_distance: 0.3,
             approach_stiffness: 3000.0,
             hold_stiffness: 3000.0,

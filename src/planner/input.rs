@@ -289,10 +289,14 @@ impl Prepared {
                 let normal = r * c.normal;
                 let lead = (layout.nf - n) as f64 * self.dt_free;
                 let near = (s.position - contact.position).norm() <= config.approach_guard_distance;
-                let standoff = if near {
+                let aware = self.structure.variant == PlannerVariant::Aware;
+                let standoff = if near && aware {
                     config
                         .approach_standoff
                         .min(0.5 * config.approach_deceleration * lead * lead)
+                } else if near {
+                    // The agnostic baseline only stays outside the face.
+                    0.0
                 } else {
                     // Far from contact the face's infinite plane is no obstacle
                     // (a yawed box's plane can cross the pad's start while the
