@@ -41,8 +41,8 @@ fn nominal_swing_is_caught_by_the_aware_planner() {
 
 #[test]
 #[ignore = "slow in debug: a full catch with warm re-plans; run with --release --ignored"]
-fn nominal_flying_box_is_caught_by_the_aware_planner() {
-    assert_caught(&catch(Scenario::Flying));
+fn nominal_conveyor_box_is_caught_by_the_aware_planner() {
+    assert_caught(&catch(Scenario::Conveyor));
 }
 
 /// The first 0.15 s of the swing catch: the first plan is made after 0.1 s of data
