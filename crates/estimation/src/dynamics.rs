@@ -14,6 +14,10 @@ use crate::state::RigidBodyState;
 
 mod jacobian;
 
+#[cfg(test)]
+pub(crate) use jacobian::midpoint;
+pub(crate) use jacobian::{Matrix6, ROTATIONAL, TRANSLATIONAL};
+
 /// Raw integration variables; the quaternion may leave the unit sphere inside a step.
 #[derive(Clone, Copy)]
 struct Raw {
@@ -176,7 +180,7 @@ impl Dynamics {
         }
     }
 
-    fn rk4(&self, s: &RigidBodyState, h: f64) -> RigidBodyState {
+    pub(crate) fn rk4(&self, s: &RigidBodyState, h: f64) -> RigidBodyState {
         let x = Raw::from_state(s);
         let k1 = self.derivative(&x);
         let k2 = self.derivative(&x.axpy(0.5 * h, &k1));

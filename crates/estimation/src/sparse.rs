@@ -1,91 +1,213 @@
-//! Products of 12 x 12 error-state matrices by 3 x 3 blocks, skipping zero blocks.
+//! Products of square error-state matrices (12 x 12, or 6 x 6 on a decoupled half) that skip
+//! the zero entries of one factor.
 //!
-//! The flow Jacobians are block-sparse (free flight: no coupling between `(p, v)` and
-//! `(theta, omega)`; the tether's position and attitude rows have two blocks each), so
-//! skipping the zero 3 x 3 blocks of one factor cuts the covariance propagation's cost
-//! severalfold. Results equal the dense products (a skipped term is an exact `0 * x`; only a
-//! non-finite `x` would differ, and the filter rejects non-finite states).
+//! The flow Jacobians are sparse (free flight: no coupling between `(p, v)` and
+//! `(theta, omega)`, identity and `h I` blocks, 45 of 144 entries non-zero; the tether's
+//! projection changes only the position and velocity rows), while the covariance is dense.
+//! Every kernel here is a sum of column updates `acc += a[:, k] * s` (12 contiguous entries
+//! of the column-major storage, which the compiler vectorises) over the non-zero scalars `s`
+//! of the sparse factor, listed once per call without branches ([`Pattern`]), so the cost
+//! is `12 nnz` multiply-adds. Results equal the dense products up to the order of
+//! summation (a skipped term is an exact `0 * x`; only a non-finite `x` would differ, and
+//! the filter rejects non-finite states).
 
-use nalgebra::Matrix3;
+use nalgebra::SMatrix;
 
-use crate::state::Covariance;
+/// A square `N x N` matrix.
+pub(crate) type Square<const N: usize> = SMatrix<f64, N, N>;
 
-/// Bit `4 i + k` set when the 3 x 3 block `(i, k)` of `a` has a non-zero entry.
-pub(crate) fn block_mask(a: &Covariance) -> u16 {
-    let mut mask = 0;
-    for i in 0..4 {
-        for k in 0..4 {
-            if a.fixed_view::<3, 3>(3 * i, 3 * k).iter().any(|x| *x != 0.0) {
-                mask |= 1 << (4 * i + k);
-            }
-        }
+/// Positions of the non-zero entries of each row (or column) of an `N x N` matrix.
+pub(crate) struct Pattern<const N: usize> {
+    len: [usize; N],
+    index: [[usize; N]; N],
+}
+
+impl<const N: usize> Pattern<N> {
+    /// Non-zero columns of each row of `a`.
+    pub(crate) fn rows(a: &Square<N>) -> Self {
+        Self::build(&a.transpose())
     }
-    mask
-}
 
-fn block(a: &Covariance, i: usize, k: usize) -> Matrix3<f64> {
-    a.fixed_view::<3, 3>(3 * i, 3 * k).into_owned()
-}
+    /// Non-zero rows of each column of `a`.
+    pub(crate) fn columns(a: &Square<N>) -> Self {
+        Self::build(a)
+    }
 
-fn has_block(mask: u16, i: usize, k: usize) -> bool {
-    mask & (1 << (4 * i + k)) != 0
-}
-
-/// `a * b` where `mask` is (a superset of) [`block_mask`]`(a)`.
-pub(crate) fn mul_masked(a: &Covariance, mask: u16, b: &Covariance) -> Covariance {
-    let mut out = Covariance::zeros();
-    for i in 0..4 {
-        for k in 0..4 {
-            if has_block(mask, i, k) {
-                let mut dst = out.fixed_rows_mut::<3>(3 * i);
-                dst += block(a, i, k) * b.fixed_rows::<3>(3 * k);
+    /// Non-zero rows of each column of `a`, by branch-free compaction.
+    fn build(a: &Square<N>) -> Self {
+        let mut len = [0; N];
+        let mut index = [[0; N]; N];
+        for ((n, idx), col) in len
+            .iter_mut()
+            .zip(index.iter_mut())
+            .zip(a.as_slice().chunks_exact(N))
+        {
+            let mut count = 0;
+            for (k, x) in col.iter().enumerate() {
+                idx[count.min(N - 1)] = k;
+                count += usize::from(*x != 0.0);
             }
+            *n = count;
         }
+        Self { len, index }
+    }
+
+    fn line(&self, line: usize) -> &[usize] {
+        let n = self.len.get(line).copied().unwrap_or(0);
+        self.index
+            .get(line)
+            .and_then(|idx| idx.get(..n))
+            .unwrap_or(&[])
+    }
+}
+
+/// `acc += col * s` over one column.
+#[inline(always)]
+fn axpy<const N: usize>(acc: &mut [f64; N], col: &[f64], s: f64) {
+    for (a, c) in acc.iter_mut().zip(col) {
+        *a += c * s;
+    }
+}
+
+/// Column `k` of `a`.
+#[inline(always)]
+fn column<const N: usize>(a: &Square<N>, k: usize) -> &[f64] {
+    a.as_slice().get(N * k..N * k + N).unwrap_or(&[])
+}
+
+/// Column `j` of `a b^T`, skipping the zeros of `b` (`rows` = [`Pattern::rows`]`(b)`).
+#[inline(always)]
+fn column_of_product_transposed<const N: usize>(
+    a: &Square<N>,
+    b: &Square<N>,
+    rows: &Pattern<N>,
+    j: usize,
+) -> [f64; N] {
+    let mut acc = [0.0; N];
+    for &k in rows.line(j) {
+        axpy(&mut acc, column(a, k), b[(j, k)]);
+    }
+    acc
+}
+
+/// `a * b^T`, skipping the zero entries of `b`; `rows` = [`Pattern::rows`]`(b)`.
+pub(crate) fn mul_transposed<const N: usize>(
+    a: &Square<N>,
+    b: &Square<N>,
+    rows: &Pattern<N>,
+) -> Square<N> {
+    let mut out = Square::<N>::zeros();
+    for (j, out_col) in out.as_mut_slice().chunks_exact_mut(N).enumerate() {
+        out_col.copy_from_slice(&column_of_product_transposed(a, b, rows, j));
     }
     out
 }
 
-/// `f p f^T` for symmetric `p`, skipping the zero blocks of `f`; exactly symmetric.
-pub(crate) fn congruence(f: &Covariance, p: &Covariance) -> Covariance {
-    let mask = block_mask(f);
-    let g = mul_masked(f, mask, p);
-    let mut out = Covariance::zeros();
-    for i in 0..4 {
-        for j in 0..=i {
-            let mut acc = Matrix3::zeros();
-            for k in 0..4 {
-                if has_block(mask, j, k) {
-                    acc += block(&g, i, k) * block(f, j, k).transpose();
-                }
-            }
-            if i == j {
-                acc = (acc + acc.transpose()) * 0.5;
-            }
-            out.fixed_view_mut::<3, 3>(3 * i, 3 * j).copy_from(&acc);
-            if i != j {
-                out.fixed_view_mut::<3, 3>(3 * j, 3 * i)
-                    .copy_from(&acc.transpose());
-            }
+/// `a * b`, skipping the zero entries of `b`; `columns` = [`Pattern::columns`]`(b)`.
+pub(crate) fn mul<const N: usize>(a: &Square<N>, b: &Square<N>, columns: &Pattern<N>) -> Square<N> {
+    let mut out = Square::<N>::zeros();
+    for (j, out_col) in out.as_mut_slice().chunks_exact_mut(N).enumerate() {
+        let mut acc = [0.0; N];
+        for &k in columns.line(j) {
+            axpy(&mut acc, column(a, k), b[(k, j)]);
         }
+        out_col.copy_from_slice(&acc);
     }
     out
+}
+
+/// `f p f^T` for symmetric `p`, skipping the zero entries of `f`; exactly symmetric.
+///
+/// `g = f p = (p f^T)^T` is formed column by column of `p f^T` and stored transposed; then
+/// `f p f^T = g f^T`. Two products by `f^T`, each `12 nnz(f)` multiply-adds.
+pub(crate) fn congruence<const N: usize>(f: &Square<N>, p: &Square<N>) -> Square<N> {
+    let rows = Pattern::rows(f);
+    let mut g = Square::<N>::zeros();
+    for j in 0..N {
+        let col = column_of_product_transposed(p, f, &rows, j);
+        for (i, x) in col.iter().enumerate() {
+            g[(j, i)] = *x;
+        }
+    }
+    let mut out = mul_transposed(&g, f, &rows);
+    symmetrise(&mut out);
+    out
+}
+
+/// `f p f^T` for symmetric `p` and dense `f` (no zero test); exactly symmetric.
+pub(crate) fn congruence_dense<const N: usize>(f: &Square<N>, p: &Square<N>) -> Square<N> {
+    // g = f p, stored from the columns of p f^T; then f p f^T = g f^T.
+    let product_transposed = |a: &Square<N>, j: usize| {
+        let mut acc = [0.0; N];
+        for k in 0..N {
+            axpy(&mut acc, column(a, k), f[(j, k)]);
+        }
+        acc
+    };
+    let mut g = Square::<N>::zeros();
+    for j in 0..N {
+        for (i, x) in product_transposed(p, j).iter().enumerate() {
+            g[(j, i)] = *x;
+        }
+    }
+    let mut out = Square::<N>::zeros();
+    for j in 0..N {
+        let col = product_transposed(&g, j);
+        out.column_mut(j).copy_from_slice(&col);
+    }
+    symmetrise(&mut out);
+    out
+}
+
+/// `a <- (a + a^T) / 2`.
+pub(crate) fn symmetrise<const N: usize>(a: &mut Square<N>) {
+    for j in 0..N {
+        for i in (j + 1)..N {
+            let m = 0.5 * (a[(i, j)] + a[(j, i)]);
+            a[(i, j)] = m;
+            a[(j, i)] = m;
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::state::Covariance;
 
     #[test]
-    fn block_products_equal_dense_ones() {
+    fn sparse_products_equal_dense_ones() {
         let a = Covariance::from_fn(|i, j| ((i * 7 + j * 3) % 5) as f64 - 2.0);
         let mut b = Covariance::from_fn(|i, j| (i as f64 - j as f64) * 0.1);
         b.fixed_view_mut::<3, 3>(3, 6).fill(0.0);
         b.fixed_view_mut::<3, 3>(9, 0).fill(0.0);
-        assert_eq!(block_mask(&b).count_ones(), 14);
         let p = a * a.transpose();
-        assert!((mul_masked(&b, block_mask(&b), &a) - b * a).abs().max() < 1e-12);
+        assert!((mul(&a, &b, &Pattern::columns(&b)) - a * b).abs().max() < 1e-12);
+        assert!(
+            (mul_transposed(&a, &b, &Pattern::rows(&b)) - a * b.transpose())
+                .abs()
+                .max()
+                < 1e-12
+        );
         let c = congruence(&b, &p);
         assert!((c - b * p * b.transpose()).abs().max() < 1e-10);
         assert_eq!(c, c.transpose());
+        let d = congruence_dense(&b, &p);
+        assert!((d - b * p * b.transpose()).abs().max() < 1e-10);
+        assert_eq!(d, d.transpose());
+        let mut s = a;
+        symmetrise(&mut s);
+        assert_eq!(s, s.transpose());
+        assert!((s - (a + a.transpose()) * 0.5).abs().max() < 1e-15);
+        // Zero and identity factors.
+        let z = Covariance::zeros();
+        assert_eq!(mul(&a, &z, &Pattern::columns(&z)), z);
+        let id = Covariance::identity();
+        assert_eq!(mul(&a, &id, &Pattern::columns(&id)), a);
+        assert_eq!(congruence(&id, &p), {
+            let mut q = p;
+            symmetrise(&mut q);
+            q
+        });
     }
 }

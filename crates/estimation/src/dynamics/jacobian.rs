@@ -30,7 +30,7 @@ use nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
 
 use super::{Dynamics, Raw};
 use crate::environment::{Environment, FreeFlight, Tether};
-use crate::sparse::{block_mask, mul_masked};
+use crate::sparse::{mul, mul_transposed, Pattern};
 use crate::state::{block, Covariance, ErrorVector, RigidBodyState};
 
 /// Longest step (s) whose Jacobian is `exp(h A(x_mid))`; longer steps use RK4 on the
@@ -70,12 +70,18 @@ fn euler_terms(
 /// `exp(m)` truncated after the quadratic term (`m = h A`, `|m|` ~ 0.01-0.05 for the
 /// EKF's 4 ms steps, so the truncation is ~1e-5 relative).
 fn exp_quadratic(m: &Covariance) -> Covariance {
-    Covariance::identity() + m + mul_masked(m, block_mask(m), m) * 0.5
+    let mut out = mul(m, m, &Pattern::columns(m));
+    out *= 0.5;
+    out += m;
+    for i in 0..RigidBodyState::NDX {
+        out[(i, i)] += 1.0;
+    }
+    out
 }
 
 /// The state halfway between two nearby states (linear in `p, v, omega`, normalised
 /// quaternion mean).
-fn midpoint(a: &RigidBodyState, b: &RigidBodyState) -> RigidBodyState {
+pub(crate) fn midpoint(a: &RigidBodyState, b: &RigidBodyState) -> RigidBodyState {
     let (qa, qb) = (a.orientation.coords, b.orientation.coords);
     let qb = if qa.dot(&qb) < 0.0 { -qb } else { qb };
     RigidBodyState {
@@ -84,6 +90,38 @@ fn midpoint(a: &RigidBodyState, b: &RigidBodyState) -> RigidBodyState {
         linear_velocity: (a.linear_velocity + b.linear_velocity) * 0.5,
         angular_velocity: (a.angular_velocity + b.angular_velocity) * 0.5,
     }
+}
+
+/// A 6 x 6 block on one decoupled half of the error state.
+pub(crate) type Matrix6 = SMatrix<f64, 6, 6>;
+
+/// Error coordinates of the translational half `(dp, dv)`.
+pub(crate) const TRANSLATIONAL: [usize; 6] = [0, 1, 2, 6, 7, 8];
+/// Error coordinates of the rotational half `(dtheta, domega)`.
+pub(crate) const ROTATIONAL: [usize; 6] = [3, 4, 5, 9, 10, 11];
+
+/// The flow Jacobian of a model whose translation and rotation do not interact (free flight,
+/// the conveyor above the belt): `F = diag(F_t, F_r)` on the halves
+/// [`TRANSLATIONAL`] and [`ROTATIONAL`] (all other entries are zero).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SplitJacobian {
+    /// `F_t` on `(dp, dv)`.
+    pub translational: Matrix6,
+    /// `Some(tau)` when `F_t = [[I, tau I], [0, I]]` exactly (no drag): the propagation
+    /// then has a closed form.
+    pub ballistic: Option<f64>,
+    /// `F_r` on `(dtheta, domega)`.
+    pub rotational: Matrix6,
+}
+
+/// `[[a, b], [c, d]]` from 3 x 3 blocks.
+fn blocks6(a: &Matrix3<f64>, b: &Matrix3<f64>, c: &Matrix3<f64>, d: &Matrix3<f64>) -> Matrix6 {
+    let mut m = Matrix6::zeros();
+    m.fixed_view_mut::<3, 3>(0, 0).copy_from(a);
+    m.fixed_view_mut::<3, 3>(0, 3).copy_from(b);
+    m.fixed_view_mut::<3, 3>(3, 0).copy_from(c);
+    m.fixed_view_mut::<3, 3>(3, 3).copy_from(d);
+    m
 }
 
 impl Dynamics {
@@ -263,11 +301,14 @@ impl Dynamics {
         s: &RigidBodyState,
         dt: f64,
     ) -> (RigidBodyState, Covariance) {
-        let mut f = Covariance::identity();
         if dt <= 0.0 {
-            return (*s, f);
+            return (*s, Covariance::identity());
         }
         let (n, h) = self.steps(dt);
+        if n == 1 {
+            return self.step_with_jacobian(s, h);
+        }
+        let mut f = Covariance::identity();
         let mut x = *s;
         for k in 0..n {
             let (next, step_jacobian) = self.step_with_jacobian(&x, h);
@@ -281,6 +322,89 @@ impl Dynamics {
         (x, f)
     }
 
+    /// As [`Dynamics::flow_with_jacobian`] for the models whose translation and rotation do
+    /// not interact, with the Jacobian in split form: the same steps, states and
+    /// `exp(h A(x_mid))` per step, formed on the two 6 x 6 halves. `None` for the tether,
+    /// for steps longer than the short-step limit and when a step of the conveyor starts in
+    /// contact (those couple the halves); use the full form then.
+    pub(crate) fn flow_with_split_jacobian(
+        &self,
+        s: &RigidBodyState,
+        dt: f64,
+    ) -> Option<(RigidBodyState, SplitJacobian)> {
+        let drag = match &self.environment {
+            Environment::FreeFlight(f) => f.drag_coefficient,
+            Environment::Conveyor(_) => 0.0,
+            Environment::Tether(_) => return None,
+        };
+        let mut x = *s;
+        let mut jacobian = SplitJacobian {
+            translational: Matrix6::identity(),
+            ballistic: (drag == 0.0).then_some(0.0),
+            rotational: Matrix6::identity(),
+        };
+        if dt <= 0.0 {
+            return Some((x, jacobian));
+        }
+        let (n, h) = self.steps(dt);
+        if h > SHORT_STEP {
+            return None;
+        }
+        for k in 0..n {
+            if let Environment::Conveyor(c) = &self.environment {
+                if self.in_contact(c, &x) {
+                    return None;
+                }
+            }
+            let next = self.rk4(&x, h);
+            let (ft, fr) = self.split_step_jacobian(&midpoint(&x, &next), drag, h);
+            if k == 0 {
+                jacobian.translational = ft;
+                jacobian.rotational = fr;
+            } else {
+                jacobian.translational = ft * jacobian.translational;
+                jacobian.rotational = fr * jacobian.rotational;
+            }
+            jacobian.ballistic = jacobian.ballistic.map(|tau| tau + h);
+            x = next;
+        }
+        Some((x, jacobian))
+    }
+
+    /// `I + h A + (h A)^2 / 2` at `mid` on the halves, as [`exp_quadratic`] does on the full
+    /// matrix, from the 3 x 3 blocks: `A_t = [[0, I], [0, D]]` with `D = dacc/dv` (drag)
+    /// and `A_r = [[W, I], [T, O]]` with `W = [omega]x`, `T = dalpha/dtheta`,
+    /// `O = dalpha/domega` (see [`Dynamics::rate_jacobian`]):
+    /// `A_t^2 = [[0, D], [0, D^2]]`, `A_r^2 = [[W^2 + T, W + O], [T W + O T, T + O^2]]`.
+    fn split_step_jacobian(&self, mid: &RigidBodyState, drag: f64, h: f64) -> (Matrix6, Matrix6) {
+        let id = Matrix3::identity();
+        let h2 = 0.5 * h * h;
+        let v = &mid.linear_velocity;
+        let speed = v.norm();
+        let c = drag / self.body.mass;
+        let d = if speed > 0.0 && c > 0.0 {
+            -(id * speed + v * v.transpose() / speed) * c
+        } else {
+            Matrix3::zeros()
+        };
+        let ft = blocks6(
+            &id,
+            &(id * h + d * h2),
+            &Matrix3::zeros(),
+            &(id + d * h + d * d * h2),
+        );
+        let r = *mid.orientation.to_rotation_matrix().matrix();
+        let w = mid.angular_velocity.cross_matrix();
+        let (_, t, o) = euler_terms(self.body.inertia.as_ref(), &r, &mid.angular_velocity);
+        let fr = blocks6(
+            &(id + w * h + (w * w + t) * h2),
+            &(id * h + (w + o) * h2),
+            &(t * h + (t * w + o * t) * h2),
+            &(id + o * h + (t + o * o) * h2),
+        );
+        (ft, fr)
+    }
+
     fn step_with_jacobian(&self, s: &RigidBodyState, h: f64) -> (RigidBodyState, Covariance) {
         match &self.environment {
             Environment::Conveyor(c) if self.in_contact(c, s) => {
@@ -290,7 +414,9 @@ impl Dynamics {
             Environment::Tether(_) => {
                 let (raw, f) = self.smooth_step_with_jacobian(s, h);
                 let jp = self.projection_jacobian(&raw);
-                (self.project(&raw), mul_masked(&jp, block_mask(&jp), &f))
+                // jp f = (f^T jp^T)^T skips the zeros of jp (identity attitude rows).
+                let jf = mul_transposed(&f.transpose(), &jp, &Pattern::rows(&jp)).transpose();
+                (self.project(&raw), jf)
             }
             _ => self.smooth_step_with_jacobian(s, h),
         }
@@ -306,8 +432,9 @@ impl Dynamics {
     ) -> (RigidBodyState, Covariance) {
         if h <= SHORT_STEP {
             let x = self.rk4(s, h);
-            let a = self.rate_jacobian(&midpoint(s, &x));
-            return (x, exp_quadratic(&(a * h)));
+            let mut a = self.rate_jacobian(&midpoint(s, &x));
+            a *= h;
+            return (x, exp_quadratic(&a));
         }
         let x0 = Raw::from_state(s);
         let k1 = self.derivative(&x0);

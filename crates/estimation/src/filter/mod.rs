@@ -17,24 +17,23 @@
 //! * Tether: after each update the pseudo-measurements `|a - anchor| - L = 0` and
 //!   `n . da/dt = 0` (noise `constraint_noise`, Joseph form), then an exact projection.
 
+mod correction;
 mod init;
 pub mod settings;
 
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SMatrix;
 use serde::{Deserialize, Serialize};
 
 use crate::body::BodyModel;
-use crate::dynamics::Dynamics;
+use crate::dynamics::{Dynamics, Matrix6, ROTATIONAL, TRANSLATIONAL};
 use crate::environment::Environment;
 use crate::error::{EstimationError, Result};
 use crate::measurement::{PoseMeasurement, ValidPose};
-use crate::sparse::congruence;
-use crate::state::{block, rotation_vector, Covariance, RigidBodyState};
+use crate::sparse::{congruence, congruence_dense, symmetrise};
+use crate::state::{block, rotation_vector, Covariance, ErrorVector, RigidBodyState};
 
+use correction::Innovation;
 use settings::EkfSettings;
-
-type Matrix6 = SMatrix<f64, 6, 6>;
-type Vector6 = SVector<f64, 6>;
 
 /// A state estimate with its covariance.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -208,7 +207,7 @@ impl Ekf {
                 self.rejected_run.clear();
             }
         }
-        let Some(est) = self.estimate else {
+        let Some(est) = self.estimate.as_ref() else {
             self.buffer.push(pose);
             if self.buffer.len() < self.settings.init_samples {
                 self.last_t = Some(pose.t);
@@ -240,22 +239,22 @@ impl Ekf {
             self.last_t = Some(pose.t);
             return Ok(UpdateOutcome::Initialised);
         };
-        let predicted = self.propagate(&est, pose.t);
-        let (updated, d2) = self.fuse(&predicted, &pose)?;
+        let mut work = self.propagate(est, pose.t);
+        let (accepted, d2) = self.fuse(&mut work, &pose)?;
         self.last_t = Some(pose.t);
-        match updated {
-            Some(e) => {
+        match accepted {
+            true => {
                 let refit = self.refit_window(&pose);
-                self.estimate = Some(refit.unwrap_or(e));
+                self.estimate = Some(refit.unwrap_or(work));
                 self.rejected_run.clear();
                 self.stats.samples_used += 1;
                 Ok(UpdateOutcome::Accepted {
                     mahalanobis_squared: d2,
                 })
             }
-            None => {
+            false => {
                 self.stats.outliers_rejected += 1;
-                self.estimate = Some(predicted);
+                self.estimate = Some(work);
                 self.rejected_run.push(pose);
                 if self.rejected_run.len() >= self.settings.max_consecutive_outliers {
                     self.reinitialise_from_rejected();
@@ -324,10 +323,9 @@ impl Ekf {
             covariance,
         };
         let t_last = samples.last().map_or(t1, |s| s.t);
-        Ok((
-            state,
-            self.apply_constraints(self.propagate(&start, t_last)),
-        ))
+        let mut est = self.propagate(&start, t_last);
+        self.apply_constraints(&mut est);
+        Ok((state, est))
     }
 
     /// Inside the batch window: adds `pose` to the window and refits the model to all of
@@ -354,13 +352,49 @@ impl Ekf {
     }
 
     /// Nominal state by the model, covariance by the linearised flow plus process noise.
+    ///
+    /// When the covariance has no translation-rotation correlation and the model does not
+    /// couple them over `dt` (free flight, the conveyor above the belt), the propagation
+    /// runs on the two 6 x 6 halves (the same products, without the zero blocks).
     fn propagate(&self, est: &Estimate, t: f64) -> Estimate {
         let dt = t - est.t;
         if dt <= 0.0 {
             return *est;
         }
-        let (x, f) = self.dynamics.flow_with_jacobian(&est.state, dt);
-        let mut p = congruence(&f, &est.covariance);
+        let split = if is_split(&est.covariance) {
+            self.dynamics.flow_with_split_jacobian(&est.state, dt)
+        } else {
+            None
+        };
+        let (state, mut covariance) = match split {
+            Some((x, f)) => {
+                let mut p = Covariance::zeros();
+                let pt = gather(&est.covariance, &TRANSLATIONAL);
+                let pt = match f.ballistic {
+                    Some(tau) => ballistic_congruence(&pt, tau),
+                    None => congruence_dense(&f.translational, &pt),
+                };
+                scatter(&mut p, &TRANSLATIONAL, &pt);
+                let pr = congruence_dense(&f.rotational, &gather(&est.covariance, &ROTATIONAL));
+                scatter(&mut p, &ROTATIONAL, &pr);
+                (x, p)
+            }
+            None => {
+                let (x, f) = self.dynamics.flow_with_jacobian(&est.state, dt);
+                (x, congruence(&f, &est.covariance))
+            }
+        };
+        self.add_process_noise(&mut covariance, dt);
+        Estimate {
+            t,
+            state,
+            covariance,
+        }
+    }
+
+    /// White acceleration noise over `dt`: per axis `q [[dt^3/3, dt^2/2], [dt^2/2, dt]]` on
+    /// `(dp, dv)` and on `(dtheta, domega)` (exactly symmetric).
+    fn add_process_noise(&self, p: &mut Covariance, dt: f64) {
         let qa = self.settings.linear_acceleration_noise.powi(2);
         let qw = self.settings.angular_acceleration_noise.powi(2);
         let (d1, d2, d3) = (dt, dt * dt / 2.0, dt * dt * dt / 3.0);
@@ -376,97 +410,278 @@ impl Ekf {
                 p[(b, b)] += q * d1;
             }
         }
-        // Both terms are exactly symmetric.
-        Estimate {
-            t,
-            state: x,
-            covariance: p,
-        }
     }
 
-    /// Gated measurement update; `None` when gated out.
-    fn fuse(&self, pred: &Estimate, pose: &ValidPose) -> Result<(Option<Estimate>, f64)> {
-        let mut r = Vector6::zeros();
-        r.fixed_rows_mut::<3>(0)
-            .copy_from(&(pose.position - pred.state.position));
-        r.fixed_rows_mut::<3>(3).copy_from(&rotation_vector(
-            &(pose.orientation * pred.state.orientation.inverse()),
-        ));
-        let mut s: Matrix6 = pred.covariance.fixed_view::<6, 6>(0, 0).into_owned();
+    /// Gated measurement update of `est` in place: `true` when fused, `false` when gated
+    /// out (then `est` is unchanged), with the squared Mahalanobis distance. On an error
+    /// `est` may be partly updated and must be discarded.
+    ///
+    /// Without translation-rotation correlation in the covariance the innovation
+    /// covariance is block diagonal and the update splits exactly into a position update
+    /// of `(p, v)` and an attitude update of `(theta, omega)`.
+    fn fuse(&self, est: &mut Estimate, pose: &ValidPose) -> Result<(bool, f64)> {
+        let dp = pose.position - est.state.position;
+        let dtheta = rotation_vector(&(pose.orientation * est.state.orientation.inverse()));
         let (vp, vr) = (
             self.settings.position_noise.powi(2),
             self.settings.orientation_noise.powi(2),
         );
-        for i in 0..3 {
-            s[(i, i)] += vp;
-            s[(i + 3, i + 3)] += vr;
-        }
-        let chol = s
-            .cholesky()
-            .ok_or_else(|| EstimationError::NumericalFailure {
-                step: "innovation covariance factorisation".to_owned(),
-            })?;
-        // With S = L L^T: y = L^-1 r, W^T = L^-1 H P, so d^2 = |y|^2, K r = W y and
-        // P - K H P = P - W W^T (exactly symmetric).
-        let l = chol.l();
-        let hp: SMatrix<f64, 6, 12> = pred.covariance.fixed_rows::<6>(0).into_owned();
-        let (Some(y), Some(wt)) = (l.solve_lower_triangular(&r), l.solve_lower_triangular(&hp))
-        else {
-            return Err(EstimationError::NumericalFailure {
-                step: "innovation covariance solve".to_owned(),
-            });
+        let failure = || EstimationError::NumericalFailure {
+            step: "innovation covariance factorisation".to_owned(),
         };
-        let d2 = y.norm_squared();
-        if !d2.is_finite() {
-            return Err(EstimationError::NumericalFailure {
-                step: "innovation distance".to_owned(),
-            });
-        }
-        if d2 > self.settings.gate_threshold {
-            return Ok((None, d2));
-        }
-        let est = Estimate {
-            t: pose.t,
-            state: pred.state.retract(&wt.tr_mul(&y)),
-            covariance: pred.covariance - wt.tr_mul(&wt),
+        let mut dx = ErrorVector::zeros();
+        let d2 = if is_split(&est.covariance) {
+            let mut pt = gather(&est.covariance, &TRANSLATIONAL);
+            let mut pr = gather(&est.covariance, &ROTATIONAL);
+            let it = Innovation::<6, 3>::new(&pt, &dp.into(), &[vp; 3]).ok_or_else(failure)?;
+            let ir = Innovation::<6, 3>::new(&pr, &dtheta.into(), &[vr; 3]).ok_or_else(failure)?;
+            let d2 = it.d2 + ir.d2;
+            if d2 > self.settings.gate_threshold {
+                return Ok((false, d2));
+            }
+            for (half, p_half, innovation) in
+                [(&TRANSLATIONAL, &mut pt, &it), (&ROTATIONAL, &mut pr, &ir)]
+            {
+                let dx_half = innovation.apply(p_half);
+                scatter(&mut est.covariance, half, p_half);
+                for (&i, d) in half.iter().zip(dx_half) {
+                    dx[i] = d;
+                }
+            }
+            d2
+        } else {
+            let r = [dp.x, dp.y, dp.z, dtheta.x, dtheta.y, dtheta.z];
+            let variances = [vp, vp, vp, vr, vr, vr];
+            let innovation =
+                Innovation::<12, 6>::new(&est.covariance, &r, &variances).ok_or_else(failure)?;
+            if innovation.d2 > self.settings.gate_threshold {
+                return Ok((false, innovation.d2));
+            }
+            dx = ErrorVector::from(innovation.apply(&mut est.covariance));
+            innovation.d2
         };
-        let est = self.apply_constraints(est);
+        est.t = pose.t;
+        est.state = est.state.retract(&dx);
+        self.apply_constraints(est);
         if !est.state.is_finite() {
             return Err(EstimationError::NumericalFailure {
                 step: "state update".to_owned(),
             });
         }
-        Ok((Some(est), d2))
+        Ok((true, d2))
     }
 
     /// Tether pseudo-measurements and exact projection; identity otherwise.
-    fn apply_constraints(&self, est: Estimate) -> Estimate {
+    fn apply_constraints(&self, est: &mut Estimate) {
         let Some(c0) = self.dynamics.constraint_residual(&est.state) else {
-            return est;
+            return;
         };
         let Some(c) = self.dynamics.constraint_jacobian(&est.state) else {
-            return est;
+            return;
         };
         let rc = self.settings.constraint_noise.powi(2);
         let pct = est.covariance * c.transpose();
         let s = c * pct + SMatrix::<f64, 2, 2>::identity() * rc;
         let Some(s_inv) = s.try_inverse() else {
-            return est;
+            return;
         };
         let k = pct * s_inv;
         let state = self.dynamics.project(&est.state.retract(&(k * (-c0))));
         // Joseph form (I - K C) P (I - K C)^T + K R K^T, expanded into rank-2 terms:
         // P - K (P C^T)^T - (P C^T) K^T + K S K^T.
         let k_pct = k * pct.transpose();
-        let p = est.covariance - k_pct - k_pct.transpose() + k * s * k.transpose();
-        Estimate {
-            t: est.t,
-            state,
-            covariance: symmetrise(&p),
+        est.covariance -= k_pct + k_pct.transpose() - k * s * k.transpose();
+        symmetrise(&mut est.covariance);
+        est.state = state;
+    }
+}
+
+/// True when `p` has no correlation between translation `(p, v)` and rotation
+/// `(theta, omega)` (exact zeros, as the decoupled models and measurements keep them).
+fn is_split(p: &Covariance) -> bool {
+    TRANSLATIONAL
+        .iter()
+        .all(|&i| ROTATIONAL.iter().all(|&j| p[(i, j)] == 0.0))
+}
+
+/// The 6 x 6 sub-matrix of `p` on the coordinates `half`.
+fn gather(p: &Covariance, half: &[usize; 6]) -> Matrix6 {
+    Matrix6::from_fn(|i, j| p[(half[i], half[j])])
+}
+
+/// Writes `block` into the coordinates `half` of `p`.
+fn scatter(p: &mut Covariance, half: &[usize; 6], block: &Matrix6) {
+    for (j, &cj) in half.iter().enumerate() {
+        for (i, &ci) in half.iter().enumerate() {
+            p[(ci, cj)] = block[(i, j)];
         }
     }
 }
 
-fn symmetrise(p: &Covariance) -> Covariance {
-    (p + p.transpose()) * 0.5
+/// `F P F^T` for `F = [[I, tau I], [0, I]]` on `(dp, dv)`: with `P = [[A, B], [B^T, C]]`,
+/// `A' = A + tau (B + B^T) + tau^2 C`, `B' = B + tau C`, `C' = C` (exactly symmetric).
+fn ballistic_congruence(p: &Matrix6, tau: f64) -> Matrix6 {
+    let mut out = *p;
+    for i in 0..3 {
+        for j in 0..3 {
+            let (b, bt, c) = (p[(i, j + 3)], p[(j, i + 3)], p[(i + 3, j + 3)]);
+            let cross = b + tau * c;
+            out[(i, j + 3)] = cross;
+            out[(j + 3, i)] = cross;
+            out[(i, j)] = p[(i, j)] + tau * (b + bt) + tau * tau * c;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::midpoint;
+    use crate::environment::Tether;
+    use crate::predictor::{Predictor, PredictorSettings};
+    use nalgebra::{SMatrix, UnitQuaternion, Vector3};
+
+    /// One EKF update written the straightforward way: dense 12 x 12 products throughout,
+    /// `F = I + hA + (hA)^2 / 2` at the step's midpoint (times the tether's projection
+    /// Jacobian), `P = F P F^T + Q`, the textbook gain `K = P H^T S^-1` and the Joseph form.
+    fn reference_update(ekf: &Ekf, est: &Estimate, pose: &ValidPose) -> Estimate {
+        let d = &ekf.dynamics;
+        let dt = pose.t - est.t;
+        let (n, h) = d.steps(dt);
+        assert_eq!(n, 1);
+        let raw = d.rk4(&est.state, h);
+        let a = d.rate_jacobian(&midpoint(&est.state, &raw)) * h;
+        let mut f = Covariance::identity() + a + a * a * 0.5;
+        f = d.projection_jacobian(&raw) * f;
+        let mut p = f * est.covariance * f.transpose();
+        ekf.add_process_noise(&mut p, dt);
+        let x = d.flow(&est.state, dt);
+        let mut hm = SMatrix::<f64, 6, 12>::zeros();
+        for i in 0..6 {
+            hm[(i, i)] = 1.0;
+        }
+        let (vp, vr) = (
+            ekf.settings.position_noise.powi(2),
+            ekf.settings.orientation_noise.powi(2),
+        );
+        let rm = SMatrix::<f64, 6, 6>::from_diagonal(&nalgebra::SVector::<f64, 6>::from([
+            vp, vp, vp, vr, vr, vr,
+        ]));
+        let s = hm * p * hm.transpose() + rm;
+        let k = p * hm.transpose() * s.try_inverse().unwrap_or_else(SMatrix::zeros);
+        let mut r = nalgebra::SVector::<f64, 6>::zeros();
+        r.fixed_rows_mut::<3>(0)
+            .copy_from(&(pose.position - x.position));
+        r.fixed_rows_mut::<3>(3).copy_from(&rotation_vector(
+            &(pose.orientation * x.orientation.inverse()),
+        ));
+        let ikh = Covariance::identity() - k * hm;
+        let mut out = Estimate {
+            t: pose.t,
+            state: x.retract(&(k * r)),
+            covariance: ikh * p * ikh.transpose() + k * rm * k.transpose(),
+        };
+        ekf.apply_constraints(&mut out);
+        out
+    }
+
+    /// A filter past its batch window on a noisy throw or swing, and the next samples.
+    fn running(env: Environment, start: RigidBodyState) -> (Ekf, Vec<PoseMeasurement>) {
+        let body = BodyModel::default();
+        let path = Predictor::new(&body, &env, &PredictorSettings::default())
+            .and_then(|p| p.predict_uniform(0.0, &start, 130, 0.004))
+            .unwrap_or_else(|e| panic!("{e}"));
+        // Deterministic millimetre / half-degree scale perturbations.
+        let meas: Vec<PoseMeasurement> = path
+            .iter()
+            .enumerate()
+            .map(|(k, knot)| {
+                let u = k as f64;
+                let dp = Vector3::new((u * 1.3).sin(), (u * 2.1).cos(), (u * 0.7).sin()) * 1e-3;
+                let dq = UnitQuaternion::from_scaled_axis(
+                    Vector3::new((u * 0.9).cos(), (u * 1.7).sin(), (u * 2.9).cos()) * 8e-3,
+                );
+                let pose = knot.state.pose();
+                PoseMeasurement::new(
+                    knot.t,
+                    pose.translation.vector + dp,
+                    *(dq * pose.rotation).quaternion(),
+                )
+            })
+            .collect();
+        let mut ekf =
+            Ekf::new(&body, &env, &EkfSettings::default()).unwrap_or_else(|e| panic!("{e}"));
+        for m in meas.iter().take(100) {
+            ekf.update(m).unwrap_or_else(|e| panic!("{e}"));
+        }
+        (ekf, meas)
+    }
+
+    fn assert_matches_reference(mut ekf: Ekf, meas: &[PoseMeasurement], split: bool) {
+        for m in meas.iter().skip(100) {
+            let before = ekf.estimate.unwrap_or_else(|| panic!("not initialised"));
+            assert_eq!(is_split(&before.covariance), split);
+            let pose = m.validated(0.01).unwrap_or_else(|e| panic!("{e}"));
+            let expected = reference_update(&ekf, &before, &pose);
+            let outcome = ekf.update(m).unwrap_or_else(|e| panic!("{e}"));
+            assert!(
+                matches!(outcome, UpdateOutcome::Accepted { .. }),
+                "{outcome:?}"
+            );
+            let got = ekf.estimate.unwrap_or_else(|| panic!("lost"));
+            let dx = got.state.difference(&expected.state).norm();
+            let dp = (got.covariance - expected.covariance).abs().max();
+            let scale = expected.covariance.abs().max();
+            assert!(dx <= 1e-9, "state differs by {dx:e}");
+            assert!(
+                dp <= 1e-9 * scale,
+                "covariance differs by {dp:e} (scale {scale:e})"
+            );
+        }
+    }
+
+    #[test]
+    fn fast_update_equals_the_dense_reference() {
+        let throw = RigidBodyState {
+            position: Vector3::new(0.05, -2.75, 1.1),
+            orientation: UnitQuaternion::from_euler_angles(0.3, -0.8, 1.9),
+            linear_velocity: Vector3::new(-0.1, 4.1, 3.6),
+            angular_velocity: Vector3::new(0.9, -1.4, 2.0),
+        };
+        // Free flight: the covariance stays split, the 6 x 6 path runs.
+        let (ekf, meas) = running(Environment::default(), throw);
+        assert_matches_reference(ekf.clone(), &meas, true);
+        // The same filter with a translation-rotation correlation: the full 12 x 12 path.
+        let mut coupled = ekf;
+        if let Some(est) = coupled.estimate.as_mut() {
+            let c = 0.3 * (est.covariance[(0, 0)] * est.covariance[(3, 3)]).sqrt();
+            est.covariance[(0, 3)] = c;
+            est.covariance[(3, 0)] = c;
+        }
+        assert_matches_reference(coupled, &meas, false);
+        // With drag: split, general translational block.
+        let (ekf, meas) = running(
+            Environment::FreeFlight(crate::FreeFlight::with_drag(0.2)),
+            throw,
+        );
+        assert_matches_reference(ekf, &meas, true);
+        // The tether: coupled, plus pseudo-measurements and projection.
+        let tether = Tether::default();
+        let n = Vector3::new(
+            0.0,
+            -(20.0f64).to_radians().sin(),
+            -(20.0f64).to_radians().cos(),
+        );
+        let orientation = UnitQuaternion::rotation_between(&-Vector3::z(), &n)
+            .unwrap_or_else(UnitQuaternion::identity);
+        let swing = RigidBodyState {
+            position: tether.anchor + n * tether.length - orientation * tether.attachment,
+            orientation,
+            linear_velocity: Vector3::zeros(),
+            angular_velocity: orientation * Vector3::new(0.2, 0.1, 2.5),
+        };
+        let (ekf, meas) = running(Environment::Tether(tether), swing);
+        assert_matches_reference(ekf, &meas, false);
+    }
 }
