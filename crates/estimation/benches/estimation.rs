@@ -105,9 +105,9 @@ fn bench_filter(c: &mut Criterion) {
             black_box(ekf.clone());
         });
         g.bench_function(name, |b| {
-            b.iter_batched(
+            b.iter_batched_ref(
                 || ekf.clone(),
-                |mut f| black_box(f.update(&next)),
+                |f| black_box(f.update(&next)),
                 BatchSize::SmallInput,
             )
         });

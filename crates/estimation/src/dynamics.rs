@@ -195,20 +195,15 @@ impl Dynamics {
         x.axpy(h / 6.0, &sum).to_state()
     }
 
-    /// World angular acceleration under the world torque `torque` (Euler's equations in the
-    /// body frame); zero when the inertia is unknown.
-    fn angular_acceleration(
-        &self,
-        r: &Matrix3<f64>,
-        w: &Vector3<f64>,
-        torque: &Vector3<f64>,
-    ) -> Vector3<f64> {
+    /// Torque-free world angular acceleration (Euler's equations in the body frame); zero
+    /// when the inertia is unknown.
+    #[inline]
+    fn angular_acceleration(&self, r: &Matrix3<f64>, w: &Vector3<f64>) -> Vector3<f64> {
         match &self.body.inertia {
             None => Vector3::zeros(),
             Some((i, inv)) => {
-                let wb = r.tr_mul(w);
-                let tb = r.tr_mul(torque);
-                r * (inv * (tb - wb.cross(&(i * wb))))
+                let wb = r.transpose() * w;
+                r * (inv * (i * wb).cross(&wb))
             }
         }
     }
@@ -238,8 +233,11 @@ impl Dynamics {
         r: &Matrix3<f64>,
         x: &Raw,
     ) -> (Vector3<f64>, Vector3<f64>) {
+        let alpha = self.angular_acceleration(r, &x.w);
+        if f.drag_coefficient == 0.0 {
+            return (self.body.gravity, alpha);
+        }
         let drag = x.v * (-f.drag_coefficient * x.v.norm() / self.body.mass);
-        let alpha = self.angular_acceleration(r, &x.w, &Vector3::zeros());
         (self.body.gravity + drag, alpha)
     }
 
@@ -255,7 +253,7 @@ impl Dynamics {
         let len = d.norm().max(1e-12);
         let n = d / len;
         let a_dot = x.v + x.w.cross(&rw);
-        let alpha0 = self.angular_acceleration(r, &x.w, &Vector3::zeros());
+        let alpha0 = self.angular_acceleration(r, &x.w);
         let rxn = rw.cross(&n);
         let inv_mass = 1.0 / self.body.mass;
         let (k, alpha_per_lambda) = match &self.body.inertia {

@@ -121,6 +121,11 @@ pub(crate) fn mul<const N: usize>(a: &Square<N>, b: &Square<N>, columns: &Patter
 /// `g = f p = (p f^T)^T` is formed column by column of `p f^T` and stored transposed; then
 /// `f p f^T = g f^T`. Two products by `f^T`, each `12 nnz(f)` multiply-adds.
 pub(crate) fn congruence<const N: usize>(f: &Square<N>, p: &Square<N>) -> Square<N> {
+    // Mostly non-zero (the tether): the branch-free dense loops are faster.
+    let nnz = f.iter().filter(|x| **x != 0.0).count();
+    if nnz * 3 > 2 * N * N {
+        return congruence_dense(f, p);
+    }
     let rows = Pattern::rows(f);
     let mut g = Square::<N>::zeros();
     for j in 0..N {
@@ -136,26 +141,28 @@ pub(crate) fn congruence<const N: usize>(f: &Square<N>, p: &Square<N>) -> Square
 
 /// `f p f^T` for symmetric `p` and dense `f` (no zero test); exactly symmetric.
 pub(crate) fn congruence_dense<const N: usize>(f: &Square<N>, p: &Square<N>) -> Square<N> {
-    // g = f p, stored from the columns of p f^T; then f p f^T = g f^T.
-    let product_transposed = |a: &Square<N>, j: usize| {
-        let mut acc = [0.0; N];
-        for k in 0..N {
-            axpy(&mut acc, column(a, k), f[(j, k)]);
-        }
-        acc
-    };
-    let mut g = Square::<N>::zeros();
-    for j in 0..N {
-        for (i, x) in product_transposed(p, j).iter().enumerate() {
-            g[(j, i)] = *x;
-        }
-    }
-    let mut out = Square::<N>::zeros();
-    for j in 0..N {
-        let col = product_transposed(&g, j);
-        out.column_mut(j).copy_from_slice(&col);
-    }
+    let ft = f.transpose();
+    // x = p f^T; g = x^T = f p; f p f^T = g f^T.
+    let g = mul_dense(p, &ft).transpose();
+    let mut out = mul_dense(&g, &ft);
     symmetrise(&mut out);
+    out
+}
+
+/// `a * b`, dense: every column of the product is a sum of columns of `a`.
+fn mul_dense<const N: usize>(a: &Square<N>, b: &Square<N>) -> Square<N> {
+    let mut out = Square::<N>::zeros();
+    for (out_col, b_col) in out
+        .as_mut_slice()
+        .chunks_exact_mut(N)
+        .zip(b.as_slice().chunks_exact(N))
+    {
+        let mut acc = [0.0; N];
+        for (a_col, &s) in a.as_slice().chunks_exact(N).zip(b_col) {
+            axpy(&mut acc, a_col, s);
+        }
+        out_col.copy_from_slice(&acc);
+    }
     out
 }
 
