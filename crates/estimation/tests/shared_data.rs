@@ -9,7 +9,7 @@ use std::collections::BTreeMap;
 
 use common::{data_dir, median, records, run, Record};
 use estimation::dataset::{read_measurements, read_truth};
-use estimation::evaluation::EvaluationReport;
+use estimation::evaluation::{BallisticBound, EvaluationReport};
 use nalgebra::Vector3;
 
 /// Median figures of one group: (lin, ang) at 0.04, 0.1, 0.2 s and the prediction error.
@@ -89,6 +89,19 @@ fn ballistic_least_squares(dir: &std::path::Path, id: &str, t: f64, horizon: f64
     (lin, (pred - at(t + horizon).state.position).norm())
 }
 
+/// The Cramer-Rao bound of the record's samples up to `t` (1 mm noise), predicting
+/// `horizon` ahead.
+fn bound_of_record(dir: &std::path::Path, id: &str, t: f64, horizon: f64) -> BallisticBound {
+    let meas =
+        read_measurements(dir.join(format!("{id}_meas_n1.csv"))).unwrap_or_else(|e| panic!("{e}"));
+    let times: Vec<f64> = meas
+        .iter()
+        .filter(|m| m.t <= t + 1e-9)
+        .map(|m| m.t)
+        .collect();
+    BallisticBound::new(&times, 1e-3, horizon).unwrap_or_else(|e| panic!("{e}"))
+}
+
 #[test]
 fn accuracy_targets_on_the_shared_set() {
     let Some(dir) = data_dir() else { return };
@@ -161,6 +174,44 @@ fn accuracy_targets_on_the_shared_set() {
         ff.lin[2] <= 0.005 && ff.ang[2] <= 0.04,
         "free flight at 0.2 s: {ff:?}"
     );
+    // The bound: per record, |e|^2 / sd^2 of an efficient estimator is chi-square(3), so
+    // over the four records the sum is chi-square(12); check its two-sided 99 % interval.
+    let ff_ids: Vec<&str> = recs
+        .iter()
+        .filter(|r| group(r) == "free_flight")
+        .map(|r| r.id.as_str())
+        .collect();
+    let ff_reports = by_group
+        .get(&("free_flight", "meas_n1"))
+        .cloned()
+        .unwrap_or_default();
+    let (mut chi_lin, mut chi_pred) = (0.0, 0.0);
+    for (id, rep) in ff_ids.iter().zip(&ff_reports) {
+        let b = bound_of_record(&dir, id, 0.1, 0.5);
+        let lin = rep.velocity_errors[1].linear_m_s;
+        println!(
+            "{id}: bound sd {:.5} m/s, {:.5} m; filter |e| {lin:.5} m/s ({:.2} sd), \
+             prediction {:.5} m ({:.2} sd)",
+            b.velocity_sd,
+            b.prediction_sd,
+            lin / b.velocity_sd,
+            rep.prediction_error_m,
+            rep.prediction_error_m / b.prediction_sd
+        );
+        chi_lin += (lin / b.velocity_sd).powi(2);
+        chi_pred += (rep.prediction_error_m / b.prediction_sd).powi(2);
+    }
+    let b = bound_of_record(&dir, ff_ids.first().copied().unwrap_or("ff_s01"), 0.1, 0.5);
+    println!(
+        "Cramer-Rao bound at 0.1 s (26 samples, 1 mm): median |e_v| {:.4} m/s, median \
+         prediction error {:.4} m; chi-square(12) of the 4 records: velocity {chi_lin:.2}, \
+         prediction {chi_pred:.2} (99 % interval 3.07-28.30)",
+        b.velocity_median, b.prediction_median
+    );
+    assert_eq!(ff_reports.len(), 4);
+    for chi in [chi_lin, chi_pred] {
+        assert!((3.074..=28.300).contains(&chi), "chi-square(12) {chi:.2}");
+    }
     let ls_lin = median(ff_reference.iter().take(4).map(|r| r.0).collect());
     let ls_pred = median(ff_reference.iter().take(4).map(|r| r.1).collect());
     println!("optimal ballistic least squares over the first 0.1 s: {ls_lin:.4} m/s, prediction {ls_pred:.4} m");
