@@ -28,11 +28,6 @@ impl<const N: usize> Pattern<N> {
         Self::build(&a.transpose())
     }
 
-    /// Non-zero rows of each column of `a`.
-    pub(crate) fn columns(a: &Square<N>) -> Self {
-        Self::build(a)
-    }
-
     /// Non-zero rows of each column of `a`, by branch-free compaction.
     fn build(a: &Square<N>) -> Self {
         let mut len = [0; N];
@@ -99,19 +94,6 @@ pub(crate) fn mul_transposed<const N: usize>(
     let mut out = Square::<N>::zeros();
     for (j, out_col) in out.as_mut_slice().chunks_exact_mut(N).enumerate() {
         out_col.copy_from_slice(&column_of_product_transposed(a, b, rows, j));
-    }
-    out
-}
-
-/// `a * b`, skipping the zero entries of `b`; `columns` = [`Pattern::columns`]`(b)`.
-pub(crate) fn mul<const N: usize>(a: &Square<N>, b: &Square<N>, columns: &Pattern<N>) -> Square<N> {
-    let mut out = Square::<N>::zeros();
-    for (j, out_col) in out.as_mut_slice().chunks_exact_mut(N).enumerate() {
-        let mut acc = [0.0; N];
-        for &k in columns.line(j) {
-            axpy(&mut acc, column(a, k), b[(k, j)]);
-        }
-        out_col.copy_from_slice(&acc);
     }
     out
 }
@@ -189,7 +171,6 @@ mod tests {
         b.fixed_view_mut::<3, 3>(3, 6).fill(0.0);
         b.fixed_view_mut::<3, 3>(9, 0).fill(0.0);
         let p = a * a.transpose();
-        assert!((mul(&a, &b, &Pattern::columns(&b)) - a * b).abs().max() < 1e-12);
         assert!(
             (mul_transposed(&a, &b, &Pattern::rows(&b)) - a * b.transpose())
                 .abs()
@@ -208,9 +189,9 @@ mod tests {
         assert!((s - (a + a.transpose()) * 0.5).abs().max() < 1e-15);
         // Zero and identity factors.
         let z = Covariance::zeros();
-        assert_eq!(mul(&a, &z, &Pattern::columns(&z)), z);
+        assert_eq!(mul_transposed(&a, &z, &Pattern::rows(&z)), z);
         let id = Covariance::identity();
-        assert_eq!(mul(&a, &id, &Pattern::columns(&id)), a);
+        assert_eq!(mul_transposed(&a, &id, &Pattern::rows(&id)), a);
         assert_eq!(congruence(&id, &p), {
             let mut q = p;
             symmetrise(&mut q);

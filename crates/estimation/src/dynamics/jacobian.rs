@@ -17,7 +17,8 @@
 //! `lambda = b / k` is differentiated term by term (chain rule below).
 //!
 //! One integration step of size `h <= 10 ms` (the EKF's measurement period) maps the error
-//! by `exp(h A(x_mid))` (evaluated at the step's midpoint, truncated after the cubic term;
+//! by `exp(h A(x_mid))` (evaluated at the step's midpoint, truncated after the quadratic term,
+//! `I + hA + (hA)^2 / 2`, and formed from the 3 x 3 blocks of `A`;
 //! local error `O(h^3)`); longer steps integrate the variational equation with RK4 on the
 //! stage states (`O(h^5)`). For the tether the Jacobian of the exact projection follows.
 //! Measured against central differences of the flow (tests below): <= 1e-6 relative over
@@ -30,7 +31,7 @@ use nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
 
 use super::{Dynamics, Raw};
 use crate::environment::{Environment, FreeFlight, Tether};
-use crate::sparse::{mul, mul_transposed, Pattern};
+use crate::sparse::{mul_transposed, Pattern};
 use crate::state::{block, Covariance, ErrorVector, RigidBodyState};
 
 /// Longest step (s) whose Jacobian is `exp(h A(x_mid))`; longer steps use RK4 on the
@@ -65,18 +66,6 @@ fn euler_terms(
     let d_omega = r * jf * r.transpose();
     let d_theta = -alpha.cross_matrix() + d_omega * w.cross_matrix();
     (alpha, d_theta, d_omega)
-}
-
-/// `exp(m)` truncated after the quadratic term (`m = h A`, `|m|` ~ 0.01-0.05 for the
-/// EKF's 4 ms steps, so the truncation is ~1e-5 relative).
-fn exp_quadratic(m: &Covariance) -> Covariance {
-    let mut out = mul(m, m, &Pattern::columns(m));
-    out *= 0.5;
-    out += m;
-    for i in 0..RigidBodyState::NDX {
-        out[(i, i)] += 1.0;
-    }
-    out
 }
 
 /// The state halfway between two nearby states (linear in `p, v, omega`, normalised
@@ -148,6 +137,60 @@ impl Dynamics {
         a.fixed_view_mut::<3, 12>(block::ANGULAR_VELOCITY, 0)
             .copy_from(&alpha);
         a
+    }
+
+    /// `I + h A + (h A)^2 / 2` for `A = rate_jacobian(mid)`, from the
+    /// block structure every model shares: with block order `(p, theta, v, omega)`,
+    /// `A = [[0, 0, I, 0], [0, W, 0, I], [a0, a1, a2, a3], [b0, b1, b2, b3]]`
+    /// (`W = [omega]x`; `a`, `b` the acceleration rows), `A^2` has the rows
+    /// `[a0, a1, a2, a3]`, `[b0, W^2 + b1, b2, W + b3]`,
+    /// `[a2 a0 + a3 b0, a1 W + a2 a1 + a3 b1, a0 + a2 a2 + a3 b2, a1 + a2 a3 + a3 b3]` and
+    /// the same with `b` for the last: 19 products of 3 x 3 blocks instead of a 12 x 12
+    /// product.
+    fn short_step_jacobian(&self, mid: &RigidBodyState, h: f64) -> Covariance {
+        let r = *mid.orientation.to_rotation_matrix().matrix();
+        let (acc, alpha) = match &self.environment {
+            Environment::FreeFlight(f) => self.free_flight_rows(f, &r, mid),
+            Environment::Conveyor(_) => self.free_flight_rows(&FreeFlight::default(), &r, mid),
+            Environment::Tether(t) => self.tether_rows(t, &r, mid),
+        };
+        let blocks = |m: &Rows3| [0, 1, 2, 3].map(|k| m.fixed_view::<3, 3>(0, 3 * k).into_owned());
+        let [a0, a1, a2, a3] = blocks(&acc);
+        let [b0, b1, b2, b3] = blocks(&alpha);
+        let w = mid.angular_velocity.cross_matrix();
+        let id = Matrix3::identity();
+        let z = Matrix3::zeros();
+        let rows_a = [
+            [z, z, id, z],
+            [z, w, z, id],
+            [a0, a1, a2, a3],
+            [b0, b1, b2, b3],
+        ];
+        let sq = [
+            [a0, a1, a2, a3],
+            [b0, w * w + b1, b2, w + b3],
+            [
+                a2 * a0 + a3 * b0,
+                a1 * w + a2 * a1 + a3 * b1,
+                a0 + a2 * a2 + a3 * b2,
+                a1 + a2 * a3 + a3 * b3,
+            ],
+            [
+                b2 * a0 + b3 * b0,
+                b1 * w + b2 * a1 + b3 * b1,
+                b0 + b2 * a2 + b3 * b2,
+                b1 + b2 * a3 + b3 * b3,
+            ],
+        ];
+        let h2 = 0.5 * h * h;
+        let mut f = Covariance::identity();
+        for (i, (row_a, row_sq)) in rows_a.iter().zip(&sq).enumerate() {
+            for (k, (ak, sk)) in row_a.iter().zip(row_sq).enumerate() {
+                let mut view = f.fixed_view_mut::<3, 3>(3 * i, 3 * k);
+                view += ak * h + sk * h2;
+            }
+        }
+        f
     }
 
     fn free_flight_rows(
@@ -371,8 +414,7 @@ impl Dynamics {
         Some((x, jacobian))
     }
 
-    /// `I + h A + (h A)^2 / 2` at `mid` on the halves, as [`exp_quadratic`] does on the full
-    /// matrix, from the 3 x 3 blocks: `A_t = [[0, I], [0, D]]` with `D = dacc/dv` (drag)
+    /// `I + h A + (h A)^2 / 2` at `mid` on the halves, from the 3 x 3 blocks: `A_t = [[0, I], [0, D]]` with `D = dacc/dv` (drag)
     /// and `A_r = [[W, I], [T, O]]` with `W = [omega]x`, `T = dalpha/dtheta`,
     /// `O = dalpha/domega` (see [`Dynamics::rate_jacobian`]):
     /// `A_t^2 = [[0, D], [0, D^2]]`, `A_r^2 = [[W^2 + T, W + O], [T W + O T, T + O^2]]`.
@@ -432,9 +474,7 @@ impl Dynamics {
     ) -> (RigidBodyState, Covariance) {
         if h <= SHORT_STEP {
             let x = self.rk4(s, h);
-            let mut a = self.rate_jacobian(&midpoint(s, &x));
-            a *= h;
-            return (x, exp_quadratic(&a));
+            return (x, self.short_step_jacobian(&midpoint(s, &x), h));
         }
         let x0 = Raw::from_state(s);
         let k1 = self.derivative(&x0);
@@ -563,6 +603,29 @@ mod tests {
             err <= tol * scale,
             "{what}: max deviation {err:e} (scale {scale})\n{a}\n{b}"
         );
+    }
+
+    #[test]
+    fn block_exponential_equals_the_dense_one() {
+        let t = tether();
+        for (env, s) in [
+            (Environment::default(), spinning()),
+            (
+                Environment::FreeFlight(FreeFlight::with_drag(0.2)),
+                spinning(),
+            ),
+            (Environment::Tether(t), swinging(&t)),
+        ] {
+            let d = dynamics(env, 0.004);
+            let m = d.rate_jacobian(&s) * 0.004;
+            let dense = Covariance::identity() + m + m * m * 0.5;
+            assert_close(
+                &d.short_step_jacobian(&s, 0.004),
+                &dense,
+                1e-14,
+                "block exp",
+            );
+        }
     }
 
     #[test]
