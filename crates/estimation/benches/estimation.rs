@@ -15,8 +15,10 @@ fn thread_cpu_ns() -> Option<u64> {
     s.split_whitespace().next()?.parse().ok()
 }
 
-/// Prints the mean on-CPU and wall time per call of `f` over `n` calls (after `n / 10`
-/// warm-up calls).
+/// Prints the mean on-CPU and wall time per call of `f`, called in rounds of `n` until at
+/// least 0.5 s have passed (after `n / 10` warm-up calls). The scheduler updates the
+/// thread's CPU time only at ticks and switches (a few ms), so a long run keeps that
+/// granularity below 1 %.
 fn report_cpu_time(name: &str, n: u32, mut f: impl FnMut()) {
     for _ in 0..n / 10 {
         f();
@@ -24,14 +26,18 @@ fn report_cpu_time(name: &str, n: u32, mut f: impl FnMut()) {
     let (Some(t0), wall) = (thread_cpu_ns(), std::time::Instant::now()) else {
         return;
     };
-    for _ in 0..n {
-        f();
+    let mut calls = 0u64;
+    while wall.elapsed() < Duration::from_millis(500) {
+        for _ in 0..n {
+            f();
+        }
+        calls += u64::from(n);
     }
     if let Some(t1) = thread_cpu_ns() {
         println!(
-            "cpu-time {name}: {:.3} us/call on CPU ({:.3} us/call wall), {n} calls",
-            (t1 - t0) as f64 / f64::from(n) / 1e3,
-            wall.elapsed().as_secs_f64() / f64::from(n) * 1e6
+            "cpu-time {name}: {:.3} us/call on CPU ({:.3} us/call wall), {calls} calls",
+            (t1 - t0) as f64 / calls as f64 / 1e3,
+            wall.elapsed().as_secs_f64() / calls as f64 * 1e6
         );
     }
 }
