@@ -668,13 +668,9 @@ mod tests {
         assert_matches_reference(ekf, &meas, true);
         // The tether: coupled, plus pseudo-measurements and projection.
         let tether = Tether::default();
-        let n = Vector3::new(
-            0.0,
-            -(20.0f64).to_radians().sin(),
-            -(20.0f64).to_radians().cos(),
-        );
-        let orientation = UnitQuaternion::rotation_between(&-Vector3::z(), &n)
-            .unwrap_or_else(UnitQuaternion::identity);
+        // Hanging 20 deg off the vertical, tether along the body's -z axis.
+        let orientation = UnitQuaternion::from_euler_angles(-(20.0f64).to_radians(), 0.0, 0.0);
+        let n = orientation * -Vector3::z();
         let swing = RigidBodyState {
             position: tether.anchor + n * tether.length - orientation * tether.attachment,
             orientation,
