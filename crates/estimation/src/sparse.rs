@@ -104,7 +104,7 @@ pub(crate) fn mul_transposed<const N: usize>(
 /// `f p f^T = g f^T`. Two products by `f^T`, each `12 nnz(f)` multiply-adds.
 pub(crate) fn congruence<const N: usize>(f: &Square<N>, p: &Square<N>) -> Square<N> {
     // Mostly non-zero (the tether): the branch-free dense loops are faster.
-    let nnz = f.iter().filter(|x| **x != 0.0).count();
+    let nnz: usize = f.iter().map(|x| usize::from(*x != 0.0)).sum();
     if nnz * 3 > 2 * N * N {
         return congruence_dense(f, p);
     }

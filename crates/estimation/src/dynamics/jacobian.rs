@@ -31,7 +31,6 @@ use nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
 
 use super::{Dynamics, Raw};
 use crate::environment::{Environment, FreeFlight, Tether};
-use crate::sparse::{mul_transposed, Pattern};
 use crate::state::{block, Covariance, ErrorVector, RigidBodyState};
 
 /// Longest step (s) whose Jacobian is `exp(h A(x_mid))`; longer steps use RK4 on the
@@ -456,8 +455,13 @@ impl Dynamics {
             Environment::Tether(_) => {
                 let (raw, f) = self.smooth_step_with_jacobian(s, h);
                 let jp = self.projection_jacobian(&raw);
-                // jp f = (f^T jp^T)^T skips the zeros of jp (identity attitude rows).
-                let jf = mul_transposed(&f.transpose(), &jp, &Pattern::rows(&jp)).transpose();
+                // The projection changes only the position and velocity rows (its attitude
+                // rows are the identity's), so only those rows of jp f differ from f.
+                let mut jf = f;
+                for row in [block::POSITION, block::LINEAR_VELOCITY] {
+                    let rows: Rows3 = jp.fixed_rows::<3>(row) * f;
+                    jf.fixed_rows_mut::<3>(row).copy_from(&rows);
+                }
                 (self.project(&raw), jf)
             }
             _ => self.smooth_step_with_jacobian(s, h),
