@@ -15,7 +15,7 @@
 //!   model's flow; while a sample lies within `batch_window` of the first one, the fit is
 //!   redone (warm-started) over every accepted sample and replaces the EKF update.
 //! * Tether: after each update the pseudo-measurements `|a - anchor| - L = 0` and
-//!   `n . da/dt = 0` (noise `constraint_noise`, Joseph form), then an exact projection.
+//!   `n . da/dt = 0` (noise `constraint_noise`, square-root form), then an exact projection.
 
 mod correction;
 mod init;
@@ -29,7 +29,7 @@ use crate::dynamics::{Dynamics, Matrix6, ROTATIONAL, TRANSLATIONAL};
 use crate::environment::Environment;
 use crate::error::{EstimationError, Result};
 use crate::measurement::{PoseMeasurement, ValidPose};
-use crate::sparse::{congruence, congruence_dense, symmetrise};
+use crate::sparse::{congruence, congruence_dense};
 use crate::state::{block, rotation_vector, Covariance, ErrorVector, RigidBodyState};
 
 use correction::Innovation;
@@ -480,19 +480,27 @@ impl Ekf {
             return;
         };
         let rc = self.settings.constraint_noise.powi(2);
-        let pct = est.covariance * c.transpose();
-        let s = c * pct + SMatrix::<f64, 2, 2>::identity() * rc;
-        let Some(s_inv) = s.try_inverse() else {
+        // Square-root form, as the pose update: S = C P C^T + R = L L^T, W^T = L^-1 C P,
+        // K r = W L^-1 r, P - K C P = P - W W^T (a rank-2 downdate, exactly symmetric).
+        let cp = c * est.covariance;
+        let s = cp * c.transpose() + SMatrix::<f64, 2, 2>::identity() * rc;
+        let Some(chol) = s.cholesky() else {
             return;
         };
-        let k = pct * s_inv;
-        let state = self.dynamics.project(&est.state.retract(&(k * (-c0))));
-        // Joseph form (I - K C) P (I - K C)^T + K R K^T, expanded into rank-2 terms:
-        // P - K (P C^T)^T - (P C^T) K^T + K S K^T.
-        let k_pct = k * pct.transpose();
-        est.covariance -= k_pct + k_pct.transpose() - k * s * k.transpose();
-        symmetrise(&mut est.covariance);
-        est.state = state;
+        let l = chol.l();
+        let (Some(wt), Some(y)) = (
+            l.solve_lower_triangular(&cp),
+            l.solve_lower_triangular(&-c0),
+        ) else {
+            return;
+        };
+        est.state = self.dynamics.project(&est.state.retract(&wt.tr_mul(&y)));
+        let (w0, w1) = (wt.row(0), wt.row(1));
+        for j in 0..RigidBodyState::NDX {
+            for i in 0..RigidBodyState::NDX {
+                est.covariance[(i, j)] -= w0[i] * w0[j] + w1[i] * w1[j];
+            }
+        }
     }
 }
 
@@ -582,7 +590,19 @@ mod tests {
             state: x.retract(&(k * r)),
             covariance: ikh * p * ikh.transpose() + k * rm * k.transpose(),
         };
-        ekf.apply_constraints(&mut out);
+        // Tether: the pseudo-measurements c(x) = 0 by the Joseph form, then the projection.
+        if let (Some(c0), Some(c)) = (
+            d.constraint_residual(&out.state),
+            d.constraint_jacobian(&out.state),
+        ) {
+            let rc = SMatrix::<f64, 2, 2>::identity() * ekf.settings.constraint_noise.powi(2);
+            let p = out.covariance;
+            let s = c * p * c.transpose() + rc;
+            let k = p * c.transpose() * s.try_inverse().unwrap_or_else(SMatrix::zeros);
+            let ikc = Covariance::identity() - k * c;
+            out.state = d.project(&out.state.retract(&(k * -c0)));
+            out.covariance = ikc * p * ikc.transpose() + k * rc * k.transpose();
+        }
         out
     }
 
