@@ -57,6 +57,28 @@ impl Raw {
     }
 }
 
+/// The rotation matrix of the normalised `q` (inside an RK4 step `q` leaves the unit
+/// sphere): the unit-quaternion formula with `2 / |q|^2` in place of 2, which saves the
+/// square root of normalising first.
+fn rotation_of(q: &Quaternion<f64>) -> Matrix3<f64> {
+    let (w, x, y, z) = (q.w, q.i, q.j, q.k);
+    let s = 2.0 / (w * w + x * x + y * y + z * z);
+    let (xx, yy, zz) = (s * x * x, s * y * y, s * z * z);
+    let (xy, xz, yz) = (s * x * y, s * x * z, s * y * z);
+    let (wx, wy, wz) = (s * w * x, s * w * y, s * w * z);
+    Matrix3::new(
+        1.0 - yy - zz,
+        xy - wz,
+        xz + wy,
+        xy + wz,
+        1.0 - xx - zz,
+        yz - wx,
+        xz - wy,
+        yz + wx,
+        1.0 - xx - yy,
+    )
+}
+
 /// Largest step of the conveyor model (s): one measurement period at 250 Hz.
 const CONVEYOR_MAX_STEP: f64 = 0.004;
 
@@ -209,8 +231,7 @@ impl Dynamics {
     }
 
     fn derivative(&self, x: &Raw) -> Raw {
-        let q = UnitQuaternion::from_quaternion(x.q);
-        let r = *q.to_rotation_matrix().matrix();
+        let r = rotation_of(&x.q);
         let dq = Quaternion::from_parts(0.0, x.w) * x.q * 0.5;
         let (acc, alpha) = match &self.environment {
             Environment::FreeFlight(f) => self.free_flight_accelerations(f, &r, x),
@@ -408,6 +429,13 @@ impl Dynamics {
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
+
+    #[test]
+    fn rotation_of_a_scaled_quaternion_is_that_of_the_unit_one() {
+        let u = UnitQuaternion::from_euler_angles(0.3, -1.2, 2.9);
+        let r = rotation_of(&(u.into_inner() * 1.07));
+        assert_relative_eq!(r, *u.to_rotation_matrix().matrix(), epsilon = 1e-15);
+    }
 
     fn spinning() -> RigidBodyState {
         RigidBodyState {
