@@ -31,6 +31,8 @@
 //! * [`Predictor`]: the future trajectory at requested knot times (fixed-step RK4 with
 //!   quaternion renormalisation; the tether constraint restored by projection each step).
 //! * [`dataset`]: readers for the shared CSV trajectory format.
+//! * [`evaluation`]: scoring a run against ground truth, and the Cramer-Rao bound of a
+//!   ballistic fit ([`evaluation::BallisticBound`]) that limits the free-flight accuracy.
 //!
 //! # Limitations
 //! * Inertia, mass, drag coefficient, tether geometry and belt parameters are known

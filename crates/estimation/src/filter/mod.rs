@@ -16,6 +16,10 @@
 //!   redone (warm-started) over every accepted sample and replaces the EKF update.
 //! * Tether: after each update the pseudo-measurements `|a - anchor| - L = 0` and
 //!   `n . da/dt = 0` (noise `constraint_noise`, square-root form), then an exact projection.
+//! * Split fast path: while the covariance has exactly zero blocks between `(p, v)` and
+//!   `(theta, omega)` and the model does not couple them (free flight, drag, the conveyor
+//!   above the belt), the propagation and the update run on the two 6 x 6 halves; the
+//!   result is the full 12 x 12 computation's up to round-off (the zero blocks stay zero).
 
 mod correction;
 mod init;
