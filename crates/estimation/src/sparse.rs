@@ -1,9 +1,9 @@
 //! Products of square error-state matrices (12 x 12, or 6 x 6 on a decoupled half) that skip
 //! the zero entries of one factor.
 //!
-//! The flow Jacobians are sparse (free flight: no coupling between `(p, v)` and
-//! `(theta, omega)`, identity and `h I` blocks, 45 of 144 entries non-zero; the tether's
-//! projection changes only the position and velocity rows), while the covariance is dense.
+//! The flow Jacobians are often sparse (free flight: no coupling between `(p, v)` and
+//! `(theta, omega)`, identity and `h I` blocks, 45 of 144 entries non-zero), while the
+//! covariance is dense; the tether's Jacobian is dense and takes the dense kernel.
 //! Every kernel here is a sum of column updates `acc += a[:, k] * s` (12 contiguous entries
 //! of the column-major storage, which the compiler vectorises) over the non-zero scalars `s`
 //! of the sparse factor, listed once per call without branches ([`Pattern`]), so the cost
@@ -123,10 +123,8 @@ pub(crate) fn congruence<const N: usize>(f: &Square<N>, p: &Square<N>) -> Square
 
 /// `f p f^T` for symmetric `p` and dense `f` (no zero test); exactly symmetric.
 pub(crate) fn congruence_dense<const N: usize>(f: &Square<N>, p: &Square<N>) -> Square<N> {
-    let ft = f.transpose();
-    // x = p f^T; g = x^T = f p; f p f^T = g f^T.
-    let g = mul_dense(p, &ft).transpose();
-    let mut out = mul_dense(&g, &ft);
+    let g = mul_dense(f, p);
+    let mut out = mul_dense(&g, &f.transpose());
     symmetrise(&mut out);
     out
 }
