@@ -43,7 +43,15 @@ pub struct PlanDetails {
     pub contact_duration: f64,
     /// Object speed and angular speed at the last knot (m/s, rad/s).
     pub final_speed: [f64; 2],
+    /// The constraint (term name) with the largest bound violation at the
+    /// returned point: what a failed solve could not meet.
+    pub worst_constraint: String,
+    /// Its violation (constraint units).
+    pub worst_violation: f64,
 }
+
+/// How long after the last contact knot the plan's hold extends (s).
+const HOLD_HORIZON_S: f64 = 2.0;
 
 fn v3(a: [f64; 3]) -> Vector3<f64> {
     Vector3::new(a[0], a[1], a[2])
@@ -102,6 +110,8 @@ pub(crate) fn assemble(
         workspace_excess: [f64::NEG_INFINITY; 2],
         contact_duration: times.last().copied().unwrap_or(prep.contact_time) - prep.contact_time,
         final_speed: [0.0; 2],
+        worst_constraint: String::new(),
+        worst_violation: 0.0,
     };
     let centres = ctx.config.workspace_centres();
     for (k, centre) in centres.iter().enumerate() {
@@ -113,11 +123,7 @@ pub(crate) fn assemble(
         details.contact_tangential_speed[k] = norm2(&vt).sqrt();
         details.impact_peak_force[k] = vn.max(0.0) * impact_peak_per_speed;
         let mut samples = Vec::with_capacity(l.nf + l.nc + 2);
-        let free_k = if aware {
-            k_soft
-        } else {
-            ctx.config.agnostic_stiffness
-        };
+        let free_k = ctx.config.approach_stiffness;
         let mut note_workspace = |p: &Vector3<f64>| {
             let e = (p - centre).norm() - ctx.config.workspace_radius;
             details.workspace_excess[k] = details.workspace_excess[k].max(e);
@@ -186,6 +192,25 @@ pub(crate) fn assemble(
                 }),
             });
         }
+        // Hold: once the object is at rest the stiffness ramps up to the hold
+        // value, so that the pads keep it still (a stiffer grip adds no impact
+        // once nothing moves).
+        // On the conveyor the hold keeps moving with the belt, for
+        // `HOLD_HORIZON_S` (after that the last sample is held).
+        if let Some(last) = samples.last().copied() {
+            let hold = last.stiffness.map(|k| k.max(ctx.config.hold_stiffness));
+            let v = prep.final_velocity;
+            for dt in [ctx.config.hold_ramp_time, HOLD_HORIZON_S] {
+                samples.push(PlanSample {
+                    t: last.t + dt,
+                    position: last.position + v * dt,
+                    velocity: v,
+                    acceleration: Vector3::zeros(),
+                    stiffness: hold,
+                    ..last
+                });
+            }
+        }
         let c = prep.contacts.get(k);
         arms.push(ArmPlan {
             contact_point_body: c.map_or(Vector3::zeros(), |c| c.point),
@@ -223,6 +248,17 @@ pub(crate) fn assemble(
             t: times.get(j).copied().unwrap_or(prep.contact_time),
             state,
         });
+    }
+    // The object held through the stiffness ramp (see the arms' hold).
+    if let Some(last) = object.last().copied() {
+        for dt in [ctx.config.hold_ramp_time, HOLD_HORIZON_S] {
+            let mut state = last.state;
+            state.position += prep.final_velocity * dt;
+            object.push(ObjectSample {
+                t: last.t + dt,
+                state,
+            });
+        }
     }
     let plan = Plan {
         contact_time: prep.contact_time,
