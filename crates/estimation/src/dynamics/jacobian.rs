@@ -392,6 +392,7 @@ impl Dynamics {
         if h > SHORT_STEP {
             return None;
         }
+        let (id, z) = (Matrix3::identity(), Matrix3::zeros());
         for k in 0..n {
             if let Environment::Conveyor(c) = &self.environment {
                 if self.in_contact(c, &x) {
@@ -404,8 +405,12 @@ impl Dynamics {
                 jacobian.translational = ft;
                 jacobian.rotational = fr;
             } else {
-                jacobian.translational = ft * jacobian.translational;
                 jacobian.rotational = fr * jacobian.rotational;
+                jacobian.translational = match jacobian.ballistic {
+                    // [[I, h I], [0, I]] [[I, tau I], [0, I]] = [[I, (tau + h) I], [0, I]].
+                    Some(tau) => blocks6(&id, &(id * (tau + h)), &z, &id),
+                    None => ft * jacobian.translational,
+                };
             }
             jacobian.ballistic = jacobian.ballistic.map(|tau| tau + h);
             x = next;
@@ -423,17 +428,13 @@ impl Dynamics {
         let v = &mid.linear_velocity;
         let speed = v.norm();
         let c = drag / self.body.mass;
-        let d = if speed > 0.0 && c > 0.0 {
-            -(id * speed + v * v.transpose() / speed) * c
+        let z = Matrix3::zeros();
+        let ft = if speed > 0.0 && c > 0.0 {
+            let d = -(id * speed + v * v.transpose() / speed) * c;
+            blocks6(&id, &(id * h + d * h2), &z, &(id + d * h + d * d * h2))
         } else {
-            Matrix3::zeros()
+            blocks6(&id, &(id * h), &z, &id)
         };
-        let ft = blocks6(
-            &id,
-            &(id * h + d * h2),
-            &Matrix3::zeros(),
-            &(id + d * h + d * d * h2),
-        );
         let r = *mid.orientation.to_rotation_matrix().matrix();
         let w = mid.angular_velocity.cross_matrix();
         let (_, t, o) = euler_terms(self.body.inertia.as_ref(), &r, &mid.angular_velocity);
@@ -630,6 +631,44 @@ mod tests {
                 "block exp",
             );
         }
+    }
+
+    #[test]
+    fn split_flow_jacobian_equals_the_full_one() {
+        for (env, ballistic) in [
+            (Environment::default(), true),
+            (Environment::FreeFlight(FreeFlight::with_drag(0.2)), false),
+        ] {
+            let d = dynamics(env, 0.004);
+            // One step and, across a gap, three.
+            for dt in [0.004, 0.012] {
+                let (x, full) = d.flow_with_jacobian(&spinning(), dt);
+                let Some((xs, split)) = d.flow_with_split_jacobian(&spinning(), dt) else {
+                    panic!("free flight splits");
+                };
+                assert!(xs.difference(&x).norm() < 1e-15);
+                assert_eq!(split.ballistic.is_some(), ballistic);
+                let mut f = Covariance::zeros();
+                for (half, m) in [
+                    (&TRANSLATIONAL, &split.translational),
+                    (&ROTATIONAL, &split.rotational),
+                ] {
+                    for (i, &a) in half.iter().enumerate() {
+                        for (j, &b) in half.iter().enumerate() {
+                            f[(a, b)] = m[(i, j)];
+                        }
+                    }
+                }
+                assert_close(&f, &full, 1e-13, &format!("split over {dt} s"));
+                if let Some(tau) = split.ballistic {
+                    assert!((tau - dt).abs() < 1e-15);
+                }
+            }
+        }
+        let tether = dynamics(Environment::Tether(tether()), 0.004);
+        assert!(tether
+            .flow_with_split_jacobian(&spinning(), 0.004)
+            .is_none());
     }
 
     #[test]
