@@ -70,14 +70,16 @@ pub struct PlannerConfig {
     /// at the pads mid-reach when they retract toward the bases, the direction the
     /// objects come from; a faster plan is one the IK cannot follow.
     pub max_pad_speed: f64,
-    /// Before contact, each pad stays outside its predicted contact face by
+    /// Before contact (aware variant; the agnostic one only stays outside the face),
+    /// each pad stays outside its predicted contact face by
     /// `min(approach_standoff, a (t_c − t)²/2)` with `a` =
     /// [`Self::approach_deceleration`] (m). Default 0.03: the pad closes the last
     /// gap along the normal on a profile it can track, arriving at rest relative to
     /// the face; a contact-time error `δt` means touching at about `a δt`.
     pub approach_standoff: f64,
-    /// Normal deceleration of the final approach (m/s²). Default 2.0 (the 3 cm
-    /// standoff is closed in the last 0.17 s).
+    /// Normal deceleration of the final approach (m/s²). Default 0.5 (the 3 cm
+    /// standoff is closed in the last 0.35 s; a pad that touches `e` early arrives at
+    /// about `√(2 a e)`, 0.07 m/s for 5 mm).
     pub approach_deceleration: f64,
     /// The standoff applies at approach knots where the predicted CoM is within this
     /// distance of its position at contact (m). Default 0.3; farther away the
@@ -90,7 +92,10 @@ pub struct PlannerConfig {
     /// switches to its soft-mode stiffness at the planned contact.
     pub approach_stiffness: f64,
     /// Stiffness the pads ramp up to after the last contact knot, when the object
-    /// is at rest (N/m). Default 3000; the plan's last stiffness is kept if higher.
+    /// is at rest (N/m), on each world axis weighted by `1 − n_axis²` (`n` the contact
+    /// normal): stiff across the normal to hold the object still, unchanged along it
+    /// so that the squeeze stays tolerant of position errors. Default 3000; the plan's
+    /// last stiffness is kept if higher.
     pub hold_stiffness: f64,
     /// Duration of that ramp (s). Default 0.1.
     pub hold_ramp_time: f64,
@@ -170,7 +175,7 @@ impl Default for PlannerConfig {
             pad_radius: 0.02,
             max_pad_speed: 1.0,
             approach_standoff: 0.03,
-            approach_deceleration: 2.0,
+            approach_deceleration: 0.5,
             approach_guard_distance: 0.3,
             approach_stiffness: 3000.0,
             hold_stiffness: 3000.0,
