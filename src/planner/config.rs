@@ -99,8 +99,13 @@ pub struct PlannerConfig {
     pub hold_stiffness: f64,
     /// Duration of that ramp (s). Default 0.1.
     pub hold_ramp_time: f64,
-    /// Smallest force target `F̄` of each contact mode (N, aware). Default 10: a
-    /// squeeze margin so that model and tracking errors do not open the contact.
+    /// Smallest force target `F̄` of each contact mode (N, aware). Default 30: a
+    /// squeeze margin so that model and tracking errors do not open the contact. The
+    /// pads cannot follow a 1.9 m/s swing (see `max_pad_speed`), so the object slides
+    /// after contact for longer than the plan (which assumes the pads move with it)
+    /// expects; with 10 N it was often still sliding when the planned squeeze relaxed
+    /// (10 of the first 70 randomised swings of `ablation` lost), with 30 N friction
+    /// stops it first.
     pub min_squeeze_force: f64,
     /// Weight of the pad speed² integral `w_v` (s/m² per s). Default 1.0.
     pub w_velocity: f64,
@@ -180,7 +185,7 @@ impl Default for PlannerConfig {
             approach_stiffness: 3000.0,
             hold_stiffness: 3000.0,
             hold_ramp_time: 0.1,
-            min_squeeze_force: 10.0,
+            min_squeeze_force: 30.0,
             w_velocity: 1.0,
             w_force: 1e-3,
             w_stiffness_soft: 1e-6,
