@@ -1,5 +1,6 @@
 //! Solves the reference MMTO (aware / agnostic, scenarios A / B) cold and warm
-//! with hybrid-to's IPM and writes `mmto_reference.json`.
+//! with hybrid-to's IPM, runs SQP real-time iterations from the nominal
+//! solution for each perturbed state, and writes `mmto_reference.json`.
 //!
 //! `cargo run --release --example mmto_reference -- [--out DIR] [--repeats N]`
 //! (default `target/figures/mmto_reference`, 20 repeats). The warm starts use
@@ -7,7 +8,7 @@
 //! the file is absent).
 
 use anyhow::{bail, Context, Result};
-use hybrid_to::{IpmSettings, IpmSolver, Solution};
+use hybrid_to::{IpmSettings, IpmSolver, Solution, SolveStatus, SqpRti, SqpSettings};
 use impact_catching::mmto_reference::{warm_start_settings, ReferenceMmto, Scenario, Variant};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -59,6 +60,46 @@ fn timed(f: impl FnOnce() -> Solution) -> (Solution, f64) {
     (sol, t.elapsed().as_secs_f64() * 1e3)
 }
 
+/// Calls of the SQP real-time iteration allowed per perturbed state.
+const RTI_CALLS: usize = 30;
+
+/// SQP real-time iterations: per perturbed state, from the nominal
+/// primal-dual solution, the first call's time and whether (in how many
+/// calls) the iteration reaches `tol`.
+fn rti_case(
+    variant: Variant,
+    scenario: Scenario,
+    nominal: &Solution,
+    states: &[[f64; 12]],
+) -> Result<serde_json::Value> {
+    let mmto = ReferenceMmto::new(variant, scenario)?;
+    let start = mmto.warm_start(nominal);
+    let mut rti = SqpRti::with_start(mmto, &start, SqpSettings::default())?;
+    let (mut first_ms, mut calls_to_solve, mut converged) = (Vec::new(), Vec::new(), 0);
+    for s0 in states {
+        rti.problem_mut().set_initial_state(*s0)?;
+        let from = rti.problem().warm_start(nominal);
+        rti.set_point(&from)?;
+        let mut report = rti.step();
+        first_ms.push(report.elapsed.as_secs_f64() * 1e3);
+        let mut calls = 1;
+        while report.status == SolveStatus::MaxIterations && calls < RTI_CALLS {
+            report = rti.step();
+            calls += 1;
+        }
+        if report.status == SolveStatus::Solved {
+            converged += 1;
+            calls_to_solve.push(calls as f64);
+        }
+    }
+    Ok(serde_json::json!({
+        "first_call_ms_median": median(first_ms),
+        "converged": converged,
+        "calls_to_converge_median": median(calls_to_solve),
+        "max_calls": RTI_CALLS,
+    }))
+}
+
 fn run_case(variant: Variant, scenario: Scenario, repeats: usize) -> Result<serde_json::Value> {
     let name = format!("{}_{}", variant.name(), scenario.name());
     let mut mmto = ReferenceMmto::new(variant, scenario)?;
@@ -93,6 +134,13 @@ fn run_case(variant: Variant, scenario: Scenario, repeats: usize) -> Result<serd
         warm_iters.push(sol.iterations as f64);
         warm_ok += usize::from(sol.status.is_solved());
     }
+    let rti = rti_case(variant, scenario, &nominal, &states)?;
+    println!(
+        "{name:<11} SQP RTI from the nominal solution: first call {:.2} ms (median), reached tol in {}/{} cases within {RTI_CALLS} calls",
+        rti["first_call_ms_median"].as_f64().unwrap_or(f64::NAN),
+        rti["converged"],
+        states.len()
+    );
     let (cold, warm_med) = (median(cold_ms), median(warm_ms));
     println!(
         "{name:<11} guess f {:.8} viol {:.6} | opt f {:.8} viol {:.1e} in {} it | cold {cold:.2} ms | warm {warm_med:.2} ms ({} it median, {warm_ok}/{} solved)",
@@ -116,6 +164,7 @@ fn run_case(variant: Variant, scenario: Scenario, repeats: usize) -> Result<serd
         "warm_solved": warm_ok,
         "warm_solves": states.len(),
         "repeats": repeats,
+        "sqp_rti": rti,
     }))
 }
 
