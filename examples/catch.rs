@@ -88,8 +88,8 @@ fn main() -> Result<()> {
     };
     let mut settings = SystemSettings::default();
     if let Some(path) = &args.planner_config {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("reading {}", path.display()))?;
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
         settings.planner = serde_json::from_str(&text)
             .with_context(|| format!("parsing {} as a PlannerConfig", path.display()))?;
     }
