@@ -326,3 +326,51 @@ fn bad_input_gives_typed_errors() {
         Err(PlannerError::InvalidConfig { .. })
     ));
 }
+
+/// On the conveyor the catch ends moving with the belt (issue #9 judges the speed
+/// relative to it), and the hold keeps moving with it.
+#[test]
+fn conveyor_catch_ends_at_the_belt_velocity() {
+    let setup = impact_catching::scenario::Scenario::Conveyor.nominal();
+    let belt = match setup.init.environment {
+        Environment::Conveyor(c) => c.belt_velocity,
+        _ => panic!("the conveyor scenario has no belt"),
+    };
+    // 0.3 s before the box passes y = 0.45 (the catch target's y).
+    let t0 = 0.5;
+    let tc = t0 + 0.3;
+    let mut state = setup.init.object_state;
+    state.position += state.linear_velocity * t0;
+    let contact_position = state.position + state.linear_velocity * (tc - t0);
+    let input = PlanningInput {
+        t0,
+        object_state: state,
+        body: setup.init.body.clone(),
+        environment: setup.init.environment,
+        contacts: contacts(),
+        arms: arms_near(&contact_position),
+        contact_time_guess: tc,
+    };
+    let (plan, details) = plan(PlannerVariant::Aware, &input);
+    assert!(plan.stats.converged, "{:?}", plan.stats);
+    assert!(
+        details.worst_violation < 1e-3,
+        "{}",
+        details.worst_constraint
+    );
+    let contact_end = plan
+        .object
+        .iter()
+        .rev()
+        .nth(2)
+        .map(|o| o.state.linear_velocity)
+        .unwrap_or_default();
+    assert!(
+        (contact_end - belt).norm() < 1e-9,
+        "{contact_end:?} vs {belt:?}"
+    );
+    for arm in &plan.arms {
+        let last = arm.samples.last().unwrap_or_else(|| panic!("empty arm"));
+        assert!((last.velocity - belt).norm() < 1e-9);
+    }
+}
