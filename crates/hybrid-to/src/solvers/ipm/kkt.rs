@@ -68,6 +68,19 @@ pub(crate) struct Kkt {
     residual: Vec<f64>,
     correction: Vec<f64>,
     rhs_copy: Vec<f64>,
+    /// Counters since the last [`Self::reset`].
+    pub stats: KktStats,
+}
+
+/// Work counters of the KKT system over one solve.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub(crate) struct KktStats {
+    /// Numeric factorisations.
+    pub factorizations: usize,
+    /// Triangular solves (refinement steps included).
+    pub solves: usize,
+    /// Symbolic analyses.
+    pub analyses: usize,
 }
 
 impl Kkt {
@@ -139,7 +152,16 @@ impl Kkt {
             residual: vec![0.0; dim],
             correction: vec![0.0; dim],
             rhs_copy: vec![0.0; dim],
+            stats: KktStats {
+                analyses: 1,
+                ..KktStats::default()
+            },
         })
+    }
+
+    /// Stored entries of the factor `L` (below the diagonal).
+    pub fn factor_nnz(&self) -> usize {
+        self.factor.factor_nnz()
     }
 
     /// Dimension `nw + m`.
@@ -151,6 +173,7 @@ impl Kkt {
     /// solves of one problem take the same path.
     pub fn reset(&mut self) {
         self.delta_w_last = 0.0;
+        self.stats = KktStats::default();
     }
 
     /// Selects the static regularisation `static_reg` (≥ 0) and forgets
@@ -171,6 +194,7 @@ impl Kkt {
         }
         self.factor.set_node_classes(classes);
         self.factor.analyse(&self.pattern)?;
+        self.stats.analyses += 1;
         self.static_reg = static_reg;
         self.deferred = false;
         Ok(())
@@ -215,9 +239,13 @@ impl Kkt {
     /// Factorises once; on a zero pivot at a primal node, defers that node
     /// and re-analyses (a structural fix, kept until [`Self::configure`]).
     fn factor_once(&mut self) -> Result<Inertia, LinSolveError> {
+        self.stats.factorizations += 1;
         let mut inertia = self.factor.factor(&self.values)?;
         let mut deferrals = 0;
-        while inertia.zero > 0 && deferrals < MAX_DEFERRALS {
+        // Under the plain AMD order of the statically regularised mode every
+        // node is primal: deferring one leaves the order (and the zero
+        // pivot) as it was, so the re-analysis would be wasted.
+        while inertia.zero > 0 && self.static_reg == 0.0 && deferrals < MAX_DEFERRALS {
             let Some(node) = self.factor.zero_pivot_node() else {
                 break;
             };
@@ -226,6 +254,8 @@ impl Kkt {
             }
             self.factor.analyse(&self.pattern)?;
             self.deferred = true;
+            self.stats.analyses += 1;
+            self.stats.factorizations += 1;
             inertia = self.factor.factor(&self.values)?;
             deferrals += 1;
         }
@@ -336,6 +366,7 @@ impl Kkt {
     /// regularisation (the inertia-correction terms `δ_w`, `δ_c` stay).
     pub fn solve(&mut self, rhs: &mut [f64], max_refinement: usize) -> Result<(), LinSolveError> {
         self.rhs_copy.copy_from_slice(rhs);
+        self.stats.solves += 1;
         self.factor.solve_in_place(rhs)?;
         let scale = 1.0 + self.rhs_copy.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         let mut previous_worst = f64::INFINITY;
@@ -359,6 +390,7 @@ impl Kkt {
             }
             previous_worst = worst;
             self.correction.copy_from_slice(&self.residual);
+            self.stats.solves += 1;
             self.factor.solve_in_place(&mut self.correction)?;
             for (x, c) in rhs.iter_mut().zip(&self.correction) {
                 *x += c;

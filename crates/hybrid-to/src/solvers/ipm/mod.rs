@@ -70,6 +70,23 @@ use problem::{IpmProblem, ScaledNlp};
 use std::time::Instant;
 use workspace::Workspace;
 
+/// Linear-algebra work of the last solve (the restoration phase's own
+/// systems are not counted).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[non_exhaustive]
+pub struct LinearAlgebraStats {
+    /// Dimension of the KKT matrix (`n + slacks + m`).
+    pub dim: usize,
+    /// Stored entries of the factor `L` below the diagonal.
+    pub factor_nnz: usize,
+    /// Numeric factorisations (inertia-correction retries included).
+    pub factorizations: usize,
+    /// Triangular solves (iterative-refinement steps included).
+    pub solves: usize,
+    /// Symbolic analyses (orderings) done during the solve.
+    pub analyses: usize,
+}
+
 /// The interior-point solver; keeps its workspace between solves.
 pub struct IpmSolver {
     settings: IpmSettings,
@@ -120,6 +137,18 @@ impl IpmSolver {
         &self.log
     }
 
+    /// Linear-algebra counters of the last solve (`None` before the first
+    /// solve or when the problem was rejected before its KKT analysis).
+    pub fn linear_algebra_stats(&self) -> Option<LinearAlgebraStats> {
+        self.workspace.as_ref().map(|ws| LinearAlgebraStats {
+            dim: ws.kkt.dim(),
+            factor_nnz: ws.kkt.factor_nnz(),
+            factorizations: ws.kkt.stats.factorizations,
+            solves: ws.kkt.stats.solves,
+            analyses: ws.kkt.stats.analyses,
+        })
+    }
+
     /// Solves from the problem's [`Nlp::initial_point`] (a cold start:
     /// multipliers in it are ignored, as Ipopt does without warm start).
     pub fn solve(&mut self, nlp: &mut dyn Nlp) -> Solution {
@@ -143,7 +172,10 @@ impl IpmSolver {
         let mut bounds = NlpBounds::default();
         nlp.bounds(&mut bounds);
         self.log.clear();
-        if let Err(reason) = validate_problem(&dims, &bounds, start) {
+        // The sparsity of a problem the workspace was built for has been
+        // checked already (the duplicate-entry test is the costly part).
+        let pattern_checked = self.workspace.as_ref().is_some_and(|ws| ws.dims == dims);
+        if let Err(reason) = validate_problem(&dims, &bounds, start, pattern_checked) {
             tracing::warn!(target: "hybrid_to::ipm", "invalid problem: {reason}");
             return invalid_solution(&dims, start, t0, None);
         }
@@ -257,7 +289,12 @@ fn honor_original_bounds(problem: &mut ScaledNlp<'_>, ws: &mut Workspace) {
 }
 
 /// Sizes, index ranges, bound consistency and the start.
-fn validate_problem(dims: &NlpDims, bounds: &NlpBounds, start: &Iterate) -> Result<(), String> {
+fn validate_problem(
+    dims: &NlpDims,
+    bounds: &NlpBounds,
+    start: &Iterate,
+    pattern_checked: bool,
+) -> Result<(), String> {
     let (n, m) = (dims.n, dims.m);
     if n == 0 {
         return Err("the problem has no variables".into());
@@ -278,6 +315,25 @@ fn validate_problem(dims: &NlpDims, bounds: &NlpBounds, start: &Iterate) -> Resu
             return Err(format!("constraint {k} has bounds [{l}, {u}]"));
         }
     }
+    if !pattern_checked {
+        validate_patterns(dims)?;
+    }
+    if start.x.len() != n || start.x.iter().any(|v| !v.is_finite()) {
+        return Err("the start point has the wrong length or non-finite entries".into());
+    }
+    let bad_len = |v: &Option<Vec<f64>>, len: usize| {
+        v.as_ref()
+            .is_some_and(|v| v.len() != len || v.iter().any(|x| !x.is_finite()))
+    };
+    if bad_len(&start.lambda, m) || bad_len(&start.z_lower, n) || bad_len(&start.z_upper, n) {
+        return Err("start multipliers have the wrong length or non-finite entries".into());
+    }
+    Ok(())
+}
+
+/// Index ranges and duplicate entries of the Jacobian and Hessian patterns.
+fn validate_patterns(dims: &NlpDims) -> Result<(), String> {
+    let (n, m) = (dims.n, dims.m);
     let j = &dims.jacobian;
     if j.rows.len() != j.cols.len()
         || j.rows.iter().any(|&r| r >= m)
@@ -309,16 +365,6 @@ fn validate_problem(dims: &NlpDims, bounds: &NlpBounds, start: &Iterate) -> Resu
         .all(|(&r, &c)| seen.insert((r.max(c), r.min(c))))
     {
         return Err("the Hessian pattern has a duplicate entry".into());
-    }
-    if start.x.len() != n || start.x.iter().any(|v| !v.is_finite()) {
-        return Err("the start point has the wrong length or non-finite entries".into());
-    }
-    let bad_len = |v: &Option<Vec<f64>>, len: usize| {
-        v.as_ref()
-            .is_some_and(|v| v.len() != len || v.iter().any(|x| !x.is_finite()))
-    };
-    if bad_len(&start.lambda, m) || bad_len(&start.z_lower, n) || bad_len(&start.z_upper, n) {
-        return Err("start multipliers have the wrong length or non-finite entries".into());
     }
     Ok(())
 }
