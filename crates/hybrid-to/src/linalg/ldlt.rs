@@ -321,10 +321,14 @@ impl SymmetricFactor for SimplicialLdlt {
         for (k, &p) in self.perm.iter().enumerate() {
             x[k] = rhs[p];
         }
+        // Local slices: the column loops then keep their pointers in
+        // registers instead of reloading them through `self`.
+        let (colptr, rowidx, values) = (&self.l_colptr[..], &self.l_rowidx[..], &self.l_values[..]);
         for i in 0..self.n {
             let xi = x[i];
-            for j in self.l_colptr[i]..self.l_colptr[i + 1] {
-                x[self.l_rowidx[j]] -= self.l_values[j] * xi;
+            let range = colptr[i]..colptr[i + 1];
+            for (&r, &l) in rowidx[range.clone()].iter().zip(&values[range]) {
+                x[r] -= l * xi;
             }
         }
         for (xi, di) in x.iter_mut().zip(&self.d_inv) {
@@ -332,8 +336,9 @@ impl SymmetricFactor for SimplicialLdlt {
         }
         for i in (0..self.n).rev() {
             let mut xi = x[i];
-            for j in self.l_colptr[i]..self.l_colptr[i + 1] {
-                xi -= self.l_values[j] * x[self.l_rowidx[j]];
+            let range = colptr[i]..colptr[i + 1];
+            for (&r, &l) in rowidx[range.clone()].iter().zip(&values[range]) {
+                xi -= l * x[r];
             }
             x[i] = xi;
         }
