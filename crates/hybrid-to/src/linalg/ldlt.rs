@@ -35,12 +35,16 @@ pub struct SimplicialLdlt {
     l_values: Vec<f64>,
     d: Vec<f64>,
     d_inv: Vec<f64>,
+    /// Row structure of `L`, computed once by the symbolic analysis: the
+    /// columns `c` with `L_kc ≠ 0` of row `k` (in elimination order) are
+    /// `row_cols[row_ptr[k]..row_ptr[k + 1]]`, and `row_slots` holds where
+    /// each entry `L_kc` is stored. The numeric factorisation then needs no
+    /// elimination-tree walk and no per-column bookkeeping.
+    row_ptr: Vec<usize>,
+    row_cols: Vec<usize>,
+    row_slots: Vec<usize>,
     // Numeric workspace.
     y_values: Vec<f64>,
-    y_used: Vec<bool>,
-    y_index: Vec<usize>,
-    elimination_buffer: Vec<usize>,
-    next_in_column: Vec<usize>,
     scratch: RefCell<Vec<f64>>,
     zero_pivot_node: Option<usize>,
 }
@@ -156,11 +160,59 @@ impl SimplicialLdlt {
         self.d = vec![0.0; n];
         self.d_inv = vec![0.0; n];
         self.y_values = vec![0.0; n];
-        self.y_used = vec![false; n];
-        self.y_index = vec![0; n];
-        self.elimination_buffer = vec![0; n];
-        self.next_in_column = vec![0; n];
         self.scratch = RefCell::new(vec![0.0; n]);
+        self.row_structure();
+    }
+
+    /// The row structure of `L` (see `row_ptr`) and its row indices, by
+    /// the elimination-tree walk of the up-looking algorithm (QDLDL's
+    /// order, so the numeric factorisation does its arithmetic in the same
+    /// order as the walk would).
+    fn row_structure(&mut self) {
+        let n = self.n;
+        let mut used = vec![false; n];
+        let mut stack = vec![0usize; n];
+        let mut pattern = vec![0usize; n];
+        let mut next_slot: Vec<usize> = self.l_colptr[..n].to_vec();
+        self.row_ptr = Vec::with_capacity(n + 1);
+        self.row_ptr.push(0);
+        self.row_cols = Vec::with_capacity(self.l_rowidx.len());
+        self.row_slots = Vec::with_capacity(self.l_rowidx.len());
+        for k in 0..n {
+            let mut count_y = 0;
+            for &b in &self.a_rowidx[self.a_colptr[k]..self.a_colptr[k + 1]] {
+                if b == k || used[b] {
+                    continue;
+                }
+                used[b] = true;
+                stack[0] = b;
+                let mut count_e = 1;
+                let mut next = self.etree[b];
+                while next != NONE && next < k {
+                    if used[next] {
+                        break;
+                    }
+                    used[next] = true;
+                    stack[count_e] = next;
+                    count_e += 1;
+                    next = self.etree[next];
+                }
+                while count_e > 0 {
+                    count_e -= 1;
+                    pattern[count_y] = stack[count_e];
+                    count_y += 1;
+                }
+            }
+            for &c in pattern[..count_y].iter().rev() {
+                used[c] = false;
+                let slot = next_slot[c];
+                self.l_rowidx[slot] = k;
+                next_slot[c] = slot + 1;
+                self.row_cols.push(c);
+                self.row_slots.push(slot);
+            }
+            self.row_ptr.push(self.row_cols.len());
+        }
     }
 
     /// The numeric up-looking factorisation; stops at the first zero pivot.
@@ -173,70 +225,39 @@ impl SimplicialLdlt {
         let a_colptr = &self.a_colptr[..];
         let a_rowidx = &self.a_rowidx[..];
         let a_values = &self.a_values[..];
-        let etree = &self.etree[..];
         let l_colptr = &self.l_colptr[..];
-        let l_rowidx = &mut self.l_rowidx[..];
+        let l_rowidx = &self.l_rowidx[..];
         let l_values = &mut self.l_values[..];
+        let (row_ptr, row_cols, row_slots) =
+            (&self.row_ptr[..], &self.row_cols[..], &self.row_slots[..]);
         let d = &mut self.d[..];
         let d_inv = &mut self.d_inv[..];
         let y = &mut self.y_values[..];
-        let used = &mut self.y_used[..];
-        let pattern = &mut self.y_index[..];
-        let stack = &mut self.elimination_buffer[..];
-        let next_slot = &mut self.next_in_column[..];
-        next_slot.copy_from_slice(&l_colptr[..n]);
-        used.iter_mut().for_each(|u| *u = false);
         y.iter_mut().for_each(|v| *v = 0.0);
         for k in 0..n {
-            // Scatter column k of A into y and find the row pattern of L.
-            let mut count_y = 0;
+            // Scatter column k of A into y.
             let mut dk = 0.0;
-            for (&b, &v) in a_rowidx[a_colptr[k]..a_colptr[k + 1]]
-                .iter()
-                .zip(&a_values[a_colptr[k]..a_colptr[k + 1]])
-            {
+            let range = a_colptr[k]..a_colptr[k + 1];
+            for (&b, &v) in a_rowidx[range.clone()].iter().zip(&a_values[range]) {
                 if b == k {
                     dk += v;
-                    continue;
-                }
-                y[b] += v;
-                if used[b] {
-                    continue;
-                }
-                used[b] = true;
-                stack[0] = b;
-                let mut count_e = 1;
-                let mut next = etree[b];
-                while next != NONE && next < k {
-                    if used[next] {
-                        break;
-                    }
-                    used[next] = true;
-                    stack[count_e] = next;
-                    count_e += 1;
-                    next = etree[next];
-                }
-                while count_e > 0 {
-                    count_e -= 1;
-                    pattern[count_y] = stack[count_e];
-                    count_y += 1;
+                } else {
+                    y[b] += v;
                 }
             }
-            // Sparse triangular solve for row k of L.
-            for &c in pattern[..count_y].iter().rev() {
+            // Sparse triangular solve for row k of L, along its known
+            // structure.
+            let row = row_ptr[k]..row_ptr[k + 1];
+            for (&c, &slot) in row_cols[row.clone()].iter().zip(&row_slots[row]) {
                 let start = l_colptr[c];
-                let slot = next_slot[c];
                 let y_c = y[c];
                 y[c] = 0.0;
-                used[c] = false;
                 for (&r, &l) in l_rowidx[start..slot].iter().zip(&l_values[start..slot]) {
                     y[r] -= l * y_c;
                 }
                 let l = y_c * d_inv[c];
-                l_rowidx[slot] = k;
                 l_values[slot] = l;
                 dk -= y_c * l;
-                next_slot[c] = slot + 1;
             }
             d[k] = dk;
             let threshold = self.zero_pivot_tolerance * self.row_max[self.perm[k]];
