@@ -30,7 +30,7 @@ pub enum ReplanStrategy {
 #[serde(default)]
 #[non_exhaustive]
 pub struct PlannerConfig {
-    /// Intervals of the approach (free) phase, `≥ 1`. Default 3. The free
+    /// Intervals of the approach (free) phase, `≥ 1`. Default 6. The free
     /// phase spans `[t0, t_c]` with equal, fixed steps.
     pub free_intervals: usize,
     /// Intervals of the soft (compression) phase, `≥ 1`. Default 4.
@@ -66,8 +66,47 @@ pub struct PlannerConfig {
     /// point along the normal (m). Default 0.02.
     pub pad_radius: f64,
     /// Bound on every component of the pad velocity in the approach (m/s).
-    /// Default 3.0.
+    /// Default 1.0: what the iiwa 14's joint-speed limits (A2 and A4 at 90 %) give
+    /// at the pads mid-reach when they retract toward the bases, the direction the
+    /// objects come from; a faster plan is one the IK cannot follow.
     pub max_pad_speed: f64,
+    /// Before contact (aware variant; the agnostic one only stays outside the face),
+    /// each pad stays outside its predicted contact face by
+    /// `min(approach_standoff, a (t_c − t)²/2)` with `a` =
+    /// [`Self::approach_deceleration`] (m). Default 0.03: the pad closes the last
+    /// gap along the normal on a profile it can track, arriving at rest relative to
+    /// the face; a contact-time error `δt` means touching at about `a δt`.
+    pub approach_standoff: f64,
+    /// Normal deceleration of the final approach (m/s²). Default 0.5 (the 3 cm
+    /// standoff is closed in the last 0.35 s; a pad that touches `e` early arrives at
+    /// about `√(2 a e)`, 0.07 m/s for 5 mm).
+    pub approach_deceleration: f64,
+    /// The standoff applies at approach knots where the predicted CoM is within this
+    /// distance of its position at contact (m). Default 0.3; farther away the
+    /// object cannot reach the pads, and the infinite plane of a yawed or tumbling
+    /// face would wrongly exclude them.
+    pub approach_guard_distance: f64,
+    /// Stiffness commanded in the approach (N/m). Default 3000: the pads must track a
+    /// fast approach (tracking errors scale with 1/K), and the impact peak is set by
+    /// the pad's own stiffness (`pad_stiffness`), not by this. The aware variant
+    /// switches to its soft-mode stiffness at the planned contact.
+    pub approach_stiffness: f64,
+    /// Stiffness the pads ramp up to after the last contact knot, when the object
+    /// is at rest (N/m), on each world axis weighted by `1 − n_axis²` (`n` the contact
+    /// normal): stiff across the normal to hold the object still, unchanged along it
+    /// so that the squeeze stays tolerant of position errors. Default 3000; the plan's
+    /// last stiffness is kept if higher.
+    pub hold_stiffness: f64,
+    /// Duration of that ramp (s). Default 0.1.
+    pub hold_ramp_time: f64,
+    /// Smallest force target `F̄` of each contact mode (N, aware). Default 30: a
+    /// squeeze margin so that model and tracking errors do not open the contact. The
+    /// pads cannot follow a 1.9 m/s swing (see `max_pad_speed`), so the object slides
+    /// after contact for longer than the plan (which assumes the pads move with it)
+    /// expects; with 10 N it was often still sliding when the planned squeeze relaxed
+    /// (10 of the first 70 randomised swings of `ablation` lost), with 30 N friction
+    /// stops it first.
+    pub min_squeeze_force: f64,
     /// Weight of the pad speed² integral `w_v` (s/m² per s). Default 1.0.
     pub w_velocity: f64,
     /// Weight of the contact force² integral `w_F` (N⁻² s⁻¹). Default 1e-3.
@@ -114,9 +153,10 @@ pub struct PlannerConfig {
     /// Iteration limit per solve. Default 300.
     pub max_iter: usize,
     /// The IPM's static KKT regularisation (see
-    /// `hybrid_to::IpmSettings::kkt_static_regularisation`). Default 0: exact
-    /// solves, because with the regularised, refined solves the estimated
-    /// swing states of the pipeline stall at a dual error ≈ 1e-3.
+    /// `hybrid_to::IpmSettings::kkt_static_regularisation`). Default 1e-9 (the
+    /// solver's default, plain AMD order with refined solves): every plan of the
+    /// nominal swing converges with it, about 4x faster than with 0 (exact solves on
+    /// the block-respecting order).
     pub kkt_static_regularisation: f64,
     /// How re-plans are solved. Default [`ReplanStrategy::WarmIpm`].
     pub replan: ReplanStrategy,
@@ -125,7 +165,7 @@ pub struct PlannerConfig {
 impl Default for PlannerConfig {
     fn default() -> Self {
         Self {
-            free_intervals: 3,
+            free_intervals: 6,
             soft_intervals: 4,
             stiff_intervals: 4,
             contact_dt_bounds: [0.01, 0.1],
@@ -138,7 +178,14 @@ impl Default for PlannerConfig {
             joint2_height: 0.36,
             workspace_radius: 0.8,
             pad_radius: 0.02,
-            max_pad_speed: 3.0,
+            max_pad_speed: 1.0,
+            approach_standoff: 0.03,
+            approach_deceleration: 0.5,
+            approach_guard_distance: 0.3,
+            approach_stiffness: 3000.0,
+            hold_stiffness: 3000.0,
+            hold_ramp_time: 0.1,
+            min_squeeze_force: 30.0,
             w_velocity: 1.0,
             w_force: 1e-3,
             w_stiffness_soft: 1e-6,
@@ -154,7 +201,7 @@ impl Default for PlannerConfig {
             speed_smoothing: 0.01,
             tol: 1e-6,
             max_iter: 300,
-            kkt_static_regularisation: 0.0,
+            kkt_static_regularisation: 1e-9,
             replan: ReplanStrategy::WarmIpm,
         }
     }
@@ -261,6 +308,10 @@ impl PlannerConfig {
             ("pad_stiffness", self.pad_stiffness),
             ("impact_mass", self.impact_mass),
             ("agnostic_stiffness", self.agnostic_stiffness),
+            ("approach_deceleration", self.approach_deceleration),
+            ("approach_stiffness", self.approach_stiffness),
+            ("hold_stiffness", self.hold_stiffness),
+            ("hold_ramp_time", self.hold_ramp_time),
             ("speed_smoothing", self.speed_smoothing),
             ("tol", self.tol),
         ] {
@@ -275,6 +326,15 @@ impl PlannerConfig {
         if self.agnostic_stiffness > MAX_STIFFNESS {
             return Err(bad("agnostic_stiffness", "exceeds 5000 N/m"));
         }
+        if self.hold_ramp_time >= 2.0 {
+            return Err(bad("hold_ramp_time", "must be < 2 s (the hold's horizon)"));
+        }
+        if self.hold_stiffness > MAX_STIFFNESS {
+            return Err(bad("hold_stiffness", "exceeds 5000 N/m"));
+        }
+        if self.approach_stiffness > MAX_STIFFNESS {
+            return Err(bad("approach_stiffness", "exceeds 5000 N/m"));
+        }
         for (name, v) in [
             ("joint2_height", self.joint2_height),
             ("pad_radius", self.pad_radius),
@@ -284,6 +344,9 @@ impl PlannerConfig {
             ("w_stiffness_stiff", self.w_stiffness_stiff),
             ("w_acceleration", self.w_acceleration),
             ("w_final_spin", self.w_final_spin),
+            ("approach_standoff", self.approach_standoff),
+            ("approach_guard_distance", self.approach_guard_distance),
+            ("min_squeeze_force", self.min_squeeze_force),
             ("impact_weight_time", self.impact_weight_time),
             (
                 "tangential_impact_fraction",

@@ -36,6 +36,8 @@ pub(crate) struct Prepared {
     pub omega_body: Vector3<f64>,
     pub contacts: [ArmContact; 2],
     pub tension: f64,
+    /// Object velocity at the end of the catch (world, m/s).
+    pub final_velocity: Vector3<f64>,
 }
 
 fn finite3(v: &Vector3<f64>) -> bool {
@@ -212,6 +214,12 @@ pub(crate) fn prepare(
     }
     let rotation = at_contact.orientation.to_rotation_matrix().into_inner();
     let omega_body = rotation.transpose() * at_contact.angular_velocity;
+    // On the conveyor the catch ends moving with the belt (issue #9 judges the
+    // speed relative to the belt); elsewhere at rest.
+    let final_velocity = match input.environment {
+        Environment::Conveyor(c) => c.belt_velocity,
+        _ => Vector3::zeros(),
+    };
     let tension = match input.environment {
         Environment::Tether(t) => consistent_tension(
             &at_contact,
@@ -233,12 +241,21 @@ pub(crate) fn prepare(
         omega_body,
         contacts,
         tension,
+        final_velocity,
     })
 }
 
+/// How far inside the object an inactive approach plane is moved (m).
+const INACTIVE_PLANE_DEPTH: f64 = 10.0;
+
 impl Prepared {
     /// The parameter block of `layout` for this input.
-    pub fn parameters(&self, layout: &Layout, input: &PlanningInput) -> Vec<f64> {
+    pub fn parameters(
+        &self,
+        config: &PlannerConfig,
+        layout: &Layout,
+        input: &PlanningInput,
+    ) -> Vec<f64> {
         let mut p = vec![0.0; layout.param_len];
         let mut put = |at: usize, v: &Vector3<f64>| {
             for (i, x) in v.iter().enumerate() {
@@ -269,10 +286,29 @@ impl Prepared {
                 };
                 let r = s.orientation.to_rotation_matrix().into_inner();
                 let at = layout.plane(k, n) - layout.params;
-                put(at, &(s.position + r * c.pad));
-                put(at + 3, &(r * c.normal));
+                let normal = r * c.normal;
+                let lead = (layout.nf - n) as f64 * self.dt_free;
+                let near = (s.position - contact.position).norm() <= config.approach_guard_distance;
+                let aware = self.structure.variant == PlannerVariant::Aware;
+                let standoff = if near && aware {
+                    config
+                        .approach_standoff
+                        .min(0.5 * config.approach_deceleration * lead * lead)
+                } else if near {
+                    // The agnostic baseline only stays outside the face.
+                    0.0
+                } else {
+                    // Far from contact the face's infinite plane is no obstacle
+                    // (a yawed box's plane can cross the pad's start while the
+                    // box is a metre away): the plane moves deep inside.
+                    -INACTIVE_PLANE_DEPTH
+                };
+                // The inward normal: the plane moves out by the standoff.
+                put(at, &(s.position + r * c.pad - normal * standoff));
+                put(at + 3, &normal);
             }
         }
+        put(param::FINAL_VEL, &self.final_velocity);
         if let Some(slot) = p.get_mut(param::DT_FREE) {
             *slot = self.dt_free;
         }

@@ -14,6 +14,10 @@ use crate::state::RigidBodyState;
 
 mod jacobian;
 
+#[cfg(test)]
+pub(crate) use jacobian::midpoint;
+pub(crate) use jacobian::{Matrix6, ROTATIONAL, TRANSLATIONAL};
+
 /// Raw integration variables; the quaternion may leave the unit sphere inside a step.
 #[derive(Clone, Copy)]
 struct Raw {
@@ -51,6 +55,28 @@ impl Raw {
             w: self.w + d.w * h,
         }
     }
+}
+
+/// The rotation matrix of the normalised `q` (inside an RK4 step `q` leaves the unit
+/// sphere): the unit-quaternion formula with `2 / |q|^2` in place of 2, which saves the
+/// square root of normalising first.
+fn rotation_of(q: &Quaternion<f64>) -> Matrix3<f64> {
+    let (w, x, y, z) = (q.w, q.i, q.j, q.k);
+    let s = 2.0 / (w * w + x * x + y * y + z * z);
+    let (xx, yy, zz) = (s * x * x, s * y * y, s * z * z);
+    let (xy, xz, yz) = (s * x * y, s * x * z, s * y * z);
+    let (wx, wy, wz) = (s * w * x, s * w * y, s * w * z);
+    Matrix3::new(
+        1.0 - yy - zz,
+        xy - wz,
+        xz + wy,
+        xy + wz,
+        1.0 - xx - zz,
+        yz - wx,
+        xz - wy,
+        yz + wx,
+        1.0 - xx - yy,
+    )
 }
 
 /// Largest step of the conveyor model (s): one measurement period at 250 Hz.
@@ -176,7 +202,7 @@ impl Dynamics {
         }
     }
 
-    fn rk4(&self, s: &RigidBodyState, h: f64) -> RigidBodyState {
+    pub(crate) fn rk4(&self, s: &RigidBodyState, h: f64) -> RigidBodyState {
         let x = Raw::from_state(s);
         let k1 = self.derivative(&x);
         let k2 = self.derivative(&x.axpy(0.5 * h, &k1));
@@ -191,27 +217,21 @@ impl Dynamics {
         x.axpy(h / 6.0, &sum).to_state()
     }
 
-    /// World angular acceleration under the world torque `torque` (Euler's equations in the
-    /// body frame); zero when the inertia is unknown.
-    fn angular_acceleration(
-        &self,
-        r: &Matrix3<f64>,
-        w: &Vector3<f64>,
-        torque: &Vector3<f64>,
-    ) -> Vector3<f64> {
+    /// Torque-free world angular acceleration (Euler's equations in the body frame); zero
+    /// when the inertia is unknown.
+    #[inline]
+    fn angular_acceleration(&self, r: &Matrix3<f64>, w: &Vector3<f64>) -> Vector3<f64> {
         match &self.body.inertia {
             None => Vector3::zeros(),
             Some((i, inv)) => {
-                let wb = r.tr_mul(w);
-                let tb = r.tr_mul(torque);
-                r * (inv * (tb - wb.cross(&(i * wb))))
+                let wb = r.transpose() * w;
+                r * (inv * (i * wb).cross(&wb))
             }
         }
     }
 
     fn derivative(&self, x: &Raw) -> Raw {
-        let q = UnitQuaternion::from_quaternion(x.q);
-        let r = *q.to_rotation_matrix().matrix();
+        let r = rotation_of(&x.q);
         let dq = Quaternion::from_parts(0.0, x.w) * x.q * 0.5;
         let (acc, alpha) = match &self.environment {
             Environment::FreeFlight(f) => self.free_flight_accelerations(f, &r, x),
@@ -234,8 +254,11 @@ impl Dynamics {
         r: &Matrix3<f64>,
         x: &Raw,
     ) -> (Vector3<f64>, Vector3<f64>) {
+        let alpha = self.angular_acceleration(r, &x.w);
+        if f.drag_coefficient == 0.0 {
+            return (self.body.gravity, alpha);
+        }
         let drag = x.v * (-f.drag_coefficient * x.v.norm() / self.body.mass);
-        let alpha = self.angular_acceleration(r, &x.w, &Vector3::zeros());
         (self.body.gravity + drag, alpha)
     }
 
@@ -251,7 +274,7 @@ impl Dynamics {
         let len = d.norm().max(1e-12);
         let n = d / len;
         let a_dot = x.v + x.w.cross(&rw);
-        let alpha0 = self.angular_acceleration(r, &x.w, &Vector3::zeros());
+        let alpha0 = self.angular_acceleration(r, &x.w);
         let rxn = rw.cross(&n);
         let inv_mass = 1.0 / self.body.mass;
         let (k, alpha_per_lambda) = match &self.body.inertia {
@@ -406,6 +429,13 @@ impl Dynamics {
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
+
+    #[test]
+    fn rotation_of_a_scaled_quaternion_is_that_of_the_unit_one() {
+        let u = UnitQuaternion::from_euler_angles(0.3, -1.2, 2.9);
+        let r = rotation_of(&(u.into_inner() * 1.07));
+        assert_relative_eq!(r, *u.to_rotation_matrix().matrix(), epsilon = 1e-15);
+    }
 
     fn spinning() -> RigidBodyState {
         RigidBodyState {

@@ -17,7 +17,8 @@
 //! `lambda = b / k` is differentiated term by term (chain rule below).
 //!
 //! One integration step of size `h <= 10 ms` (the EKF's measurement period) maps the error
-//! by `exp(h A(x_mid))` (evaluated at the step's midpoint, truncated after the cubic term;
+//! by `exp(h A(x_mid))` (evaluated at the step's midpoint, truncated after the quadratic term,
+//! `I + hA + (hA)^2 / 2`, and formed from the 3 x 3 blocks of `A`;
 //! local error `O(h^3)`); longer steps integrate the variational equation with RK4 on the
 //! stage states (`O(h^5)`). For the tether the Jacobian of the exact projection follows.
 //! Measured against central differences of the flow (tests below): <= 1e-6 relative over
@@ -30,7 +31,6 @@ use nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
 
 use super::{Dynamics, Raw};
 use crate::environment::{Environment, FreeFlight, Tether};
-use crate::sparse::{block_mask, mul_masked};
 use crate::state::{block, Covariance, ErrorVector, RigidBodyState};
 
 /// Longest step (s) whose Jacobian is `exp(h A(x_mid))`; longer steps use RK4 on the
@@ -67,15 +67,9 @@ fn euler_terms(
     (alpha, d_theta, d_omega)
 }
 
-/// `exp(m)` truncated after the quadratic term (`m = h A`, `|m|` ~ 0.01-0.05 for the
-/// EKF's 4 ms steps, so the truncation is ~1e-5 relative).
-fn exp_quadratic(m: &Covariance) -> Covariance {
-    Covariance::identity() + m + mul_masked(m, block_mask(m), m) * 0.5
-}
-
 /// The state halfway between two nearby states (linear in `p, v, omega`, normalised
 /// quaternion mean).
-fn midpoint(a: &RigidBodyState, b: &RigidBodyState) -> RigidBodyState {
+pub(crate) fn midpoint(a: &RigidBodyState, b: &RigidBodyState) -> RigidBodyState {
     let (qa, qb) = (a.orientation.coords, b.orientation.coords);
     let qb = if qa.dot(&qb) < 0.0 { -qb } else { qb };
     RigidBodyState {
@@ -84,6 +78,38 @@ fn midpoint(a: &RigidBodyState, b: &RigidBodyState) -> RigidBodyState {
         linear_velocity: (a.linear_velocity + b.linear_velocity) * 0.5,
         angular_velocity: (a.angular_velocity + b.angular_velocity) * 0.5,
     }
+}
+
+/// A 6 x 6 block on one decoupled half of the error state.
+pub(crate) type Matrix6 = SMatrix<f64, 6, 6>;
+
+/// Error coordinates of the translational half `(dp, dv)`.
+pub(crate) const TRANSLATIONAL: [usize; 6] = [0, 1, 2, 6, 7, 8];
+/// Error coordinates of the rotational half `(dtheta, domega)`.
+pub(crate) const ROTATIONAL: [usize; 6] = [3, 4, 5, 9, 10, 11];
+
+/// The flow Jacobian of a model whose translation and rotation do not interact (free flight,
+/// the conveyor above the belt): `F = diag(F_t, F_r)` on the halves
+/// [`TRANSLATIONAL`] and [`ROTATIONAL`] (all other entries are zero).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SplitJacobian {
+    /// `F_t` on `(dp, dv)`.
+    pub translational: Matrix6,
+    /// `Some(tau)` when `F_t = [[I, tau I], [0, I]]` exactly (no drag): the propagation
+    /// then has a closed form.
+    pub ballistic: Option<f64>,
+    /// `F_r` on `(dtheta, domega)`.
+    pub rotational: Matrix6,
+}
+
+/// `[[a, b], [c, d]]` from 3 x 3 blocks.
+fn blocks6(a: &Matrix3<f64>, b: &Matrix3<f64>, c: &Matrix3<f64>, d: &Matrix3<f64>) -> Matrix6 {
+    let mut m = Matrix6::zeros();
+    m.fixed_view_mut::<3, 3>(0, 0).copy_from(a);
+    m.fixed_view_mut::<3, 3>(0, 3).copy_from(b);
+    m.fixed_view_mut::<3, 3>(3, 0).copy_from(c);
+    m.fixed_view_mut::<3, 3>(3, 3).copy_from(d);
+    m
 }
 
 impl Dynamics {
@@ -110,6 +136,60 @@ impl Dynamics {
         a.fixed_view_mut::<3, 12>(block::ANGULAR_VELOCITY, 0)
             .copy_from(&alpha);
         a
+    }
+
+    /// `I + h A + (h A)^2 / 2` for `A = rate_jacobian(mid)`, from the
+    /// block structure every model shares: with block order `(p, theta, v, omega)`,
+    /// `A = [[0, 0, I, 0], [0, W, 0, I], [a0, a1, a2, a3], [b0, b1, b2, b3]]`
+    /// (`W = [omega]x`; `a`, `b` the acceleration rows), `A^2` has the rows
+    /// `[a0, a1, a2, a3]`, `[b0, W^2 + b1, b2, W + b3]`,
+    /// `[a2 a0 + a3 b0, a1 W + a2 a1 + a3 b1, a0 + a2 a2 + a3 b2, a1 + a2 a3 + a3 b3]` and
+    /// the same with `b` for the last: 19 products of 3 x 3 blocks instead of a 12 x 12
+    /// product.
+    fn short_step_jacobian(&self, mid: &RigidBodyState, h: f64) -> Covariance {
+        let r = *mid.orientation.to_rotation_matrix().matrix();
+        let (acc, alpha) = match &self.environment {
+            Environment::FreeFlight(f) => self.free_flight_rows(f, &r, mid),
+            Environment::Conveyor(_) => self.free_flight_rows(&FreeFlight::default(), &r, mid),
+            Environment::Tether(t) => self.tether_rows(t, &r, mid),
+        };
+        let blocks = |m: &Rows3| [0, 1, 2, 3].map(|k| m.fixed_view::<3, 3>(0, 3 * k).into_owned());
+        let [a0, a1, a2, a3] = blocks(&acc);
+        let [b0, b1, b2, b3] = blocks(&alpha);
+        let w = mid.angular_velocity.cross_matrix();
+        let id = Matrix3::identity();
+        let z = Matrix3::zeros();
+        let rows_a = [
+            [z, z, id, z],
+            [z, w, z, id],
+            [a0, a1, a2, a3],
+            [b0, b1, b2, b3],
+        ];
+        let sq = [
+            [a0, a1, a2, a3],
+            [b0, w * w + b1, b2, w + b3],
+            [
+                a2 * a0 + a3 * b0,
+                a1 * w + a2 * a1 + a3 * b1,
+                a0 + a2 * a2 + a3 * b2,
+                a1 + a2 * a3 + a3 * b3,
+            ],
+            [
+                b2 * a0 + b3 * b0,
+                b1 * w + b2 * a1 + b3 * b1,
+                b0 + b2 * a2 + b3 * b2,
+                b1 + b2 * a3 + b3 * b3,
+            ],
+        ];
+        let h2 = 0.5 * h * h;
+        let mut f = Covariance::identity();
+        for (i, (row_a, row_sq)) in rows_a.iter().zip(&sq).enumerate() {
+            for (k, (ak, sk)) in row_a.iter().zip(row_sq).enumerate() {
+                let mut view = f.fixed_view_mut::<3, 3>(3 * i, 3 * k);
+                view += ak * h + sk * h2;
+            }
+        }
+        f
     }
 
     fn free_flight_rows(
@@ -263,11 +343,14 @@ impl Dynamics {
         s: &RigidBodyState,
         dt: f64,
     ) -> (RigidBodyState, Covariance) {
-        let mut f = Covariance::identity();
         if dt <= 0.0 {
-            return (*s, f);
+            return (*s, Covariance::identity());
         }
         let (n, h) = self.steps(dt);
+        if n == 1 {
+            return self.step_with_jacobian(s, h);
+        }
+        let mut f = Covariance::identity();
         let mut x = *s;
         for k in 0..n {
             let (next, step_jacobian) = self.step_with_jacobian(&x, h);
@@ -281,6 +364,89 @@ impl Dynamics {
         (x, f)
     }
 
+    /// As [`Dynamics::flow_with_jacobian`] for the models whose translation and rotation do
+    /// not interact, with the Jacobian in split form: the same steps, states and
+    /// `exp(h A(x_mid))` per step, formed on the two 6 x 6 halves. `None` for the tether,
+    /// for steps longer than the short-step limit and when a step of the conveyor starts in
+    /// contact (those couple the halves); use the full form then.
+    pub(crate) fn flow_with_split_jacobian(
+        &self,
+        s: &RigidBodyState,
+        dt: f64,
+    ) -> Option<(RigidBodyState, SplitJacobian)> {
+        let drag = match &self.environment {
+            Environment::FreeFlight(f) => f.drag_coefficient,
+            Environment::Conveyor(_) => 0.0,
+            Environment::Tether(_) => return None,
+        };
+        let mut x = *s;
+        let mut jacobian = SplitJacobian {
+            translational: Matrix6::identity(),
+            ballistic: (drag == 0.0).then_some(0.0),
+            rotational: Matrix6::identity(),
+        };
+        if dt <= 0.0 {
+            return Some((x, jacobian));
+        }
+        let (n, h) = self.steps(dt);
+        if h > SHORT_STEP {
+            return None;
+        }
+        let (id, z) = (Matrix3::identity(), Matrix3::zeros());
+        for k in 0..n {
+            if let Environment::Conveyor(c) = &self.environment {
+                if self.in_contact(c, &x) {
+                    return None;
+                }
+            }
+            let next = self.rk4(&x, h);
+            let (ft, fr) = self.split_step_jacobian(&midpoint(&x, &next), drag, h);
+            if k == 0 {
+                jacobian.translational = ft;
+                jacobian.rotational = fr;
+            } else {
+                jacobian.rotational = fr * jacobian.rotational;
+                jacobian.translational = match jacobian.ballistic {
+                    // [[I, h I], [0, I]] [[I, tau I], [0, I]] = [[I, (tau + h) I], [0, I]].
+                    Some(tau) => blocks6(&id, &(id * (tau + h)), &z, &id),
+                    None => ft * jacobian.translational,
+                };
+            }
+            jacobian.ballistic = jacobian.ballistic.map(|tau| tau + h);
+            x = next;
+        }
+        Some((x, jacobian))
+    }
+
+    /// `I + h A + (h A)^2 / 2` at `mid` on the halves, from the 3 x 3 blocks: `A_t = [[0, I], [0, D]]` with `D = dacc/dv` (drag)
+    /// and `A_r = [[W, I], [T, O]]` with `W = [omega]x`, `T = dalpha/dtheta`,
+    /// `O = dalpha/domega` (see [`Dynamics::rate_jacobian`]):
+    /// `A_t^2 = [[0, D], [0, D^2]]`, `A_r^2 = [[W^2 + T, W + O], [T W + O T, T + O^2]]`.
+    fn split_step_jacobian(&self, mid: &RigidBodyState, drag: f64, h: f64) -> (Matrix6, Matrix6) {
+        let id = Matrix3::identity();
+        let h2 = 0.5 * h * h;
+        let v = &mid.linear_velocity;
+        let speed = v.norm();
+        let c = drag / self.body.mass;
+        let z = Matrix3::zeros();
+        let ft = if speed > 0.0 && c > 0.0 {
+            let d = -(id * speed + v * v.transpose() / speed) * c;
+            blocks6(&id, &(id * h + d * h2), &z, &(id + d * h + d * d * h2))
+        } else {
+            blocks6(&id, &(id * h), &z, &id)
+        };
+        let r = *mid.orientation.to_rotation_matrix().matrix();
+        let w = mid.angular_velocity.cross_matrix();
+        let (_, t, o) = euler_terms(self.body.inertia.as_ref(), &r, &mid.angular_velocity);
+        let fr = blocks6(
+            &(id + w * h + (w * w + t) * h2),
+            &(id * h + (w + o) * h2),
+            &(t * h + (t * w + o * t) * h2),
+            &(id + o * h + (t + o * o) * h2),
+        );
+        (ft, fr)
+    }
+
     fn step_with_jacobian(&self, s: &RigidBodyState, h: f64) -> (RigidBodyState, Covariance) {
         match &self.environment {
             Environment::Conveyor(c) if self.in_contact(c, s) => {
@@ -290,7 +456,14 @@ impl Dynamics {
             Environment::Tether(_) => {
                 let (raw, f) = self.smooth_step_with_jacobian(s, h);
                 let jp = self.projection_jacobian(&raw);
-                (self.project(&raw), mul_masked(&jp, block_mask(&jp), &f))
+                // The projection changes only the position and velocity rows (its attitude
+                // rows are the identity's), so only those rows of jp f differ from f.
+                let mut jf = f;
+                for row in [block::POSITION, block::LINEAR_VELOCITY] {
+                    let rows: Rows3 = jp.fixed_rows::<3>(row) * f;
+                    jf.fixed_rows_mut::<3>(row).copy_from(&rows);
+                }
+                (self.project(&raw), jf)
             }
             _ => self.smooth_step_with_jacobian(s, h),
         }
@@ -306,8 +479,7 @@ impl Dynamics {
     ) -> (RigidBodyState, Covariance) {
         if h <= SHORT_STEP {
             let x = self.rk4(s, h);
-            let a = self.rate_jacobian(&midpoint(s, &x));
-            return (x, exp_quadratic(&(a * h)));
+            return (x, self.short_step_jacobian(&midpoint(s, &x), h));
         }
         let x0 = Raw::from_state(s);
         let k1 = self.derivative(&x0);
@@ -436,6 +608,67 @@ mod tests {
             err <= tol * scale,
             "{what}: max deviation {err:e} (scale {scale})\n{a}\n{b}"
         );
+    }
+
+    #[test]
+    fn block_exponential_equals_the_dense_one() {
+        let t = tether();
+        for (env, s) in [
+            (Environment::default(), spinning()),
+            (
+                Environment::FreeFlight(FreeFlight::with_drag(0.2)),
+                spinning(),
+            ),
+            (Environment::Tether(t), swinging(&t)),
+        ] {
+            let d = dynamics(env, 0.004);
+            let m = d.rate_jacobian(&s) * 0.004;
+            let dense = Covariance::identity() + m + m * m * 0.5;
+            assert_close(
+                &d.short_step_jacobian(&s, 0.004),
+                &dense,
+                1e-14,
+                "block exp",
+            );
+        }
+    }
+
+    #[test]
+    fn split_flow_jacobian_equals_the_full_one() {
+        for (env, ballistic) in [
+            (Environment::default(), true),
+            (Environment::FreeFlight(FreeFlight::with_drag(0.2)), false),
+        ] {
+            let d = dynamics(env, 0.004);
+            // One step and, across a gap, three.
+            for dt in [0.004, 0.012] {
+                let (x, full) = d.flow_with_jacobian(&spinning(), dt);
+                let Some((xs, split)) = d.flow_with_split_jacobian(&spinning(), dt) else {
+                    panic!("free flight splits");
+                };
+                assert!(xs.difference(&x).norm() < 1e-15);
+                assert_eq!(split.ballistic.is_some(), ballistic);
+                let mut f = Covariance::zeros();
+                for (half, m) in [
+                    (&TRANSLATIONAL, &split.translational),
+                    (&ROTATIONAL, &split.rotational),
+                ] {
+                    for (i, &a) in half.iter().enumerate() {
+                        for (j, &b) in half.iter().enumerate() {
+                            f[(a, b)] = m[(i, j)];
+                        }
+                    }
+                }
+                assert_close(&f, &full, 1e-13, &format!("split over {dt} s"));
+                if let Some(tau) = split.ballistic {
+                    assert!((tau - dt).abs() < 1e-15);
+                }
+            }
+        }
+        let tether = dynamics(Environment::Tether(tether()), 0.004);
+        assert!(tether
+            .flow_with_split_jacobian(&spinning(), 0.004)
+            .is_none());
     }
 
     #[test]
