@@ -63,8 +63,6 @@ pub(crate) struct Kkt {
     delta_w_last: f64,
     /// Static regularisation in use (0: none, block-respecting order).
     static_reg: f64,
-    /// Whether a zero pivot made the factor re-analyse with a deferred node.
-    deferred: bool,
     residual: Vec<f64>,
     correction: Vec<f64>,
     rhs_copy: Vec<f64>,
@@ -148,7 +146,6 @@ impl Kkt {
             factor,
             delta_w_last: 0.0,
             static_reg: STATIC_REGULARISATION,
-            deferred: false,
             residual: vec![0.0; dim],
             correction: vec![0.0; dim],
             rhs_copy: vec![0.0; dim],
@@ -176,13 +173,16 @@ impl Kkt {
         self.stats = KktStats::default();
     }
 
-    /// Selects the static regularisation `static_reg` (≥ 0) and forgets
-    /// deferred pivots. With `static_reg > 0` the order is plain AMD; with
+    /// Selects the static regularisation `static_reg` (≥ 0); a change
+    /// re-analyses the matrix and forgets deferred pivots. With `static_reg > 0` the order is plain AMD; with
     /// 0 every constraint row is eliminated after its variables (the
     /// block-respecting order: safe without regularisation, but it fills
     /// far more).
     pub fn configure(&mut self, static_reg: f64) -> Result<(), LinSolveError> {
-        if static_reg == self.static_reg && !self.deferred {
+        // Deferred pivots are kept: they are a structural fix (a variable
+        // with a zero diagonal), and forgetting them made every solve of the
+        // exact mode redo the same re-analyses.
+        if static_reg == self.static_reg {
             return Ok(());
         }
         let dim = self.nw + self.m;
@@ -196,7 +196,6 @@ impl Kkt {
         self.factor.analyse(&self.pattern)?;
         self.stats.analyses += 1;
         self.static_reg = static_reg;
-        self.deferred = false;
         Ok(())
     }
 
@@ -237,7 +236,8 @@ impl Kkt {
     }
 
     /// Factorises once; on a zero pivot at a primal node, defers that node
-    /// and re-analyses (a structural fix, kept until [`Self::configure`]).
+    /// and re-analyses (a structural fix, kept across solves until
+    /// [`Self::configure`] changes the mode).
     fn factor_once(&mut self) -> Result<Inertia, LinSolveError> {
         self.stats.factorizations += 1;
         let mut inertia = self.factor.factor(&self.values)?;
@@ -253,7 +253,6 @@ impl Kkt {
                 break;
             }
             self.factor.analyse(&self.pattern)?;
-            self.deferred = true;
             self.stats.analyses += 1;
             self.stats.factorizations += 1;
             inertia = self.factor.factor(&self.values)?;
