@@ -118,10 +118,7 @@ proptest! {
         }
     }
 
-    // Fails on 12 of 64 deterministic cases (see the unit test below);
-    // ignored until the IPM is fixed, the property itself is unchanged.
     #[test]
-    #[ignore = "IPM bug: see contradictory_pair_with_a_bound_is_locally_infeasible"]
     fn ipm_reports_contradictory_constraints_as_locally_infeasible(qp in contradictory_qp()) {
         let mut nlp = qp.clone();
         let s = ipm(1e-8).solve(&mut nlp);
@@ -132,12 +129,11 @@ proptest! {
 
 /// The smallest contradictory case the property found (shrunk by proptest):
 /// `min 0.05 x₀² + 0.2851 x₁² + 1.8386 x₀` s.t. `x₀ + 0.5 x₁ ≥ 2.1152`,
-/// `x₀ + 0.5 x₁ ≤ 0.3265`, `x₁ ≥ −0.4709`. The IPM ends `MaxIterations`
-/// (also with the default iteration limit) instead of `LocallyInfeasible`;
-/// 12 of 64 deterministic cases of the property do the same. Reported to the
-/// IPM's owner; ignored until fixed so that the suite stays green.
+/// `x₀ + 0.5 x₁ ≤ 0.3265`, `x₁ ≥ −0.4709`. The filter used to accept tiny
+/// objective-lowering steps at a constant infeasibility until the iteration
+/// limit; a streak of heavily shortened steps without progress now starts the
+/// restoration phase, which proves local infeasibility.
 #[test]
-#[ignore = "IPM bug: contradictory linear constraints end MaxIterations, not LocallyInfeasible"]
 fn contradictory_pair_with_a_bound_is_locally_infeasible() {
     let mut bounds = hybrid_to::NlpBounds::unbounded(2, 2);
     bounds.x_lower[1] = -0.4708852359658344;

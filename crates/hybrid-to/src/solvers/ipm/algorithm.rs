@@ -309,6 +309,41 @@ fn eval_trial(
     Ok((theta(&ws.c_trial), phi))
 }
 
+/// Backtracking trials from which a step counts as heavily shortened (the step
+/// is at most `2^-(n-1)` of the longest one).
+const STALL_TRIALS: usize = 10;
+/// Consecutive heavily shortened steps that trigger restoration.
+const STALL_STEPS: usize = 10;
+/// The streak only counts while `θ` stays above this fraction of its start.
+const STALL_PROGRESS: f64 = 0.99;
+
+/// Watches for a streak of heavily shortened steps without progress in `θ`.
+#[derive(Debug, Default)]
+struct Stall {
+    steps: usize,
+    theta_start: f64,
+}
+
+impl Stall {
+    /// Records an accepted step after `trials` backtracking trials that left
+    /// the infeasibility at `theta`; true once the streak is long enough.
+    fn stuck(&mut self, trials: usize, theta: f64) -> bool {
+        if trials < STALL_TRIALS {
+            self.steps = 0;
+            return false;
+        }
+        if self.steps == 0 {
+            self.theta_start = theta;
+        }
+        if theta < STALL_PROGRESS * self.theta_start {
+            self.steps = 0;
+            return false;
+        }
+        self.steps += 1;
+        self.steps >= STALL_STEPS
+    }
+}
+
 /// The backtracking filter line search with second-order corrections.
 fn line_search(
     problem: &mut dyn IpmProblem,
@@ -523,6 +558,11 @@ pub(crate) fn run(
     let mut iter = 0usize;
     let mut acceptable_count = 0usize;
     let mut tiny_step = false;
+    // Streak of heavily shortened steps that leave the infeasibility where it
+    // was (Ipopt's watchdog trigger, here leading to restoration): the filter
+    // keeps accepting tiny steps that only lower the objective, as on an
+    // infeasible problem, and the solve would creep until its iteration limit.
+    let mut stall = Stall::default();
     let mut record = IterationRecord {
         restoration: in_resto,
         ..IterationRecord::default()
@@ -716,6 +756,14 @@ pub(crate) fn run(
                     return outcome(SolveStatus::InvalidProblem, iter + 1, errors, Some(e));
                 }
                 iter += 1;
+                let infeasible = theta_cur > s.constr_viol_tol;
+                if !in_resto && infeasible && stall.stuck(trials, theta(&ws.c)) {
+                    stall = Stall::default();
+                    match restoration::restore(problem, ws, cfg, mu, iter) {
+                        restoration::Restored::Continue(taken) => iter += taken,
+                        restoration::Restored::Stop(o) => return o,
+                    }
+                }
             }
             LineSearch::Failed(error) => {
                 if let Some(e) = error {
