@@ -8,7 +8,7 @@
 //! absolute (the same clock as the measurements), in seconds.
 
 use estimation::{BodyModel, Environment, RigidBodyState};
-use nalgebra::Vector3;
+use nalgebra::{Isometry3, Translation3, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// The contact mode of an arm at a sample (paper Sec. V-E).
@@ -64,21 +64,11 @@ impl ArmPlan {
     /// everything is interpolated linearly. `None` for an empty plan or a
     /// non-finite `t`.
     pub fn sample_at(&self, t: f64) -> Option<PlanSample> {
-        let first = self.samples.first()?;
-        let last = self.samples.last()?;
-        if !t.is_finite() {
-            return None;
-        }
-        if t <= first.t {
-            return Some(PlanSample { t, ..*first });
-        }
-        if t >= last.t {
-            return Some(PlanSample { t, ..*last });
-        }
-        let right = self.samples.partition_point(|s| s.t <= t);
-        let (a, b) = (self.samples.get(right - 1)?, self.samples.get(right)?);
+        let (a, b, w) = match bracket(&self.samples, t, |s| s.t)? {
+            Bracket::Held(s) => return Some(PlanSample { t, ..*s }),
+            Bracket::Between(a, b, w) => (a, b, w),
+        };
         let span = b.t - a.t;
-        let w = if span > 0.0 { (t - a.t) / span } else { 0.0 };
         let lerp = |x: &Vector3<f64>, y: &Vector3<f64>| x + (y - x) * w;
         let step = b.position - a.position;
         let trapezoid_error = (step - (a.velocity + b.velocity) * (span * 0.5)).norm();
@@ -103,6 +93,39 @@ impl ArmPlan {
             stiffness: lerp(&a.stiffness, &b.stiffness),
         })
     }
+}
+
+/// Where `t` falls in a time-ordered sequence.
+enum Bracket<'a, S> {
+    /// Before the first or after the last sample: that sample, held.
+    Held(&'a S),
+    /// Between two neighbours, with the fraction `w ∈ [0, 1)` of the way.
+    Between(&'a S, &'a S, f64),
+}
+
+/// Brackets `t` in `samples` (increasing `time`); `None` for no samples or a
+/// non-finite `t`.
+fn bracket<S>(samples: &[S], t: f64, time: impl Fn(&S) -> f64) -> Option<Bracket<'_, S>> {
+    let first = samples.first()?;
+    let last = samples.last()?;
+    if !t.is_finite() {
+        return None;
+    }
+    if t <= time(first) {
+        return Some(Bracket::Held(first));
+    }
+    if t >= time(last) {
+        return Some(Bracket::Held(last));
+    }
+    let right = samples.partition_point(|s| time(s) <= t);
+    let (a, b) = (samples.get(right - 1)?, samples.get(right)?);
+    let span = time(b) - time(a);
+    let w = if span > 0.0 {
+        (t - time(a)) / span
+    } else {
+        0.0
+    };
+    Some(Bracket::Between(a, b, w))
 }
 
 /// One sample of the object's planned motion.
@@ -142,6 +165,24 @@ pub struct Plan {
     pub object: Vec<ObjectSample>,
     /// Solver figures.
     pub stats: PlanStats,
+}
+
+impl Plan {
+    /// The object's planned pose at `t`: positions interpolated linearly and
+    /// attitudes spherically between the object samples, held outside them.
+    /// `None` without object samples or for a non-finite `t`.
+    pub fn object_pose_at(&self, t: f64) -> Option<Isometry3<f64>> {
+        let pose = |s: &ObjectSample| {
+            Isometry3::from_parts(Translation3::from(s.state.position), s.state.orientation)
+        };
+        Some(match bracket(&self.object, t, |s| s.t)? {
+            Bracket::Held(s) => pose(s),
+            Bracket::Between(a, b, w) => Isometry3::from_parts(
+                Translation3::from(a.state.position.lerp(&b.state.position, w)),
+                a.state.orientation.slerp(&b.state.orientation, w),
+            ),
+        })
+    }
 }
 
 /// One arm's state when planning starts.

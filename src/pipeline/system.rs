@@ -261,36 +261,6 @@ impl CatchRun {
 /// uncontrolled, and it drifts).
 const FOLLOW_GAIN: f64 = 0.5;
 
-/// The plan's object pose at `t`: positions interpolated linearly and attitudes
-/// spherically between the object samples, held outside them.
-fn planned_object_pose(plan: &Plan, t: f64) -> Option<Isometry3<f64>> {
-    let samples = &plan.object;
-    let pose = |s: &crate::plan::ObjectSample| {
-        Isometry3::from_parts(Translation3::from(s.state.position), s.state.orientation)
-    };
-    let first = samples.first()?;
-    let last = samples.last()?;
-    if !t.is_finite() {
-        return None;
-    }
-    if t <= first.t {
-        return Some(pose(first));
-    }
-    if t >= last.t {
-        return Some(pose(last));
-    }
-    let right = samples.partition_point(|s| s.t <= t);
-    let (a, b) = (samples.get(right - 1)?, samples.get(right)?);
-    let span = b.t - a.t;
-    let w = if span > 0.0 { (t - a.t) / span } else { 0.0 };
-    let position = a.state.position.lerp(&b.state.position, w);
-    let orientation = a.state.orientation.slerp(&b.state.orientation, w);
-    Some(Isometry3::from_parts(
-        Translation3::from(position),
-        orientation,
-    ))
-}
-
 /// The catching system for one scenario run.
 pub struct CatchingSystem<L: JointLink = DirectLink> {
     settings: SystemSettings,
@@ -520,7 +490,7 @@ impl<L: JointLink> CatchingSystem<L> {
     /// planned object samples.
     fn contact_offsets(&self, plan: &Plan, t: f64) -> Option<[Vector3<f64>; 2]> {
         let estimate = self.perception.estimate()?;
-        let planned = planned_object_pose(plan, t)?;
+        let planned = plan.object_pose_at(t)?;
         let s = &estimate.state;
         let measured = Isometry3::from_parts(Translation3::from(s.position), s.orientation);
         let mut offsets = [Vector3::zeros(); 2];

@@ -195,6 +195,8 @@ struct Compiled {
     structure: Structure,
     layout: Layout,
     constraint_terms: Vec<(String, std::ops::Range<usize>)>,
+    /// Evaluation buffers of the post-solve constraint diagnosis (reused).
+    diagnostic: EvalOutput,
     nlp: PlannerNlp,
     solver: IpmSolver,
 }
@@ -202,12 +204,12 @@ struct Compiled {
 /// The constraint term with the largest bound violation at `x` and that
 /// violation (`None` when evaluation fails).
 fn worst_constraint(compiled: &mut Compiled, x: &[f64]) -> Option<(String, f64)> {
-    let mut out = EvalOutput::new(&compiled.nlp.problem.dims());
     let request = EvalRequest {
         constraints: true,
         ..EvalRequest::default()
     };
-    compiled.nlp.problem.eval(x, &request, &mut out).ok()?;
+    let out = &mut compiled.diagnostic;
+    compiled.nlp.problem.eval(x, &request, out).ok()?;
     let bounds = &compiled.nlp.bounds;
     let violation = |i: usize| {
         let g = out.constraints.get(i).copied().unwrap_or(0.0);
@@ -328,6 +330,7 @@ impl Planner {
                 structure: prep.structure.clone(),
                 layout,
                 constraint_terms: built.constraint_terms,
+                diagnostic: EvalOutput::new(&problem.dims()),
                 nlp: PlannerNlp {
                     problem,
                     bounds,
