@@ -2,10 +2,9 @@
 //! algorithm), on a block-respecting AMD order.
 
 use super::ordering::{amd_order, block_respecting_order, NodeClass};
+use super::symbolic::{PermutedUpper, NONE};
 use super::{Inertia, LinSolveError, SymmetricFactor, SymmetricPattern};
 use std::cell::RefCell;
-
-const NONE: usize = usize::MAX;
 
 /// Sparse `P K Pᵀ = L D Lᵀ` with a unit lower-triangular `L` and a diagonal
 /// `D`. See the [module docs](super) for the design and its limitation.
@@ -91,69 +90,30 @@ impl SimplicialLdlt {
 
     /// Builds the permuted upper triangle and the map from entries to slots.
     fn build_permuted(&mut self, pattern: &SymmetricPattern) {
-        let n = self.n;
-        let mut count = vec![0usize; n + 1];
-        let mut targets = Vec::with_capacity(pattern.nnz());
-        for (&r, &c) in pattern.rows.iter().zip(&pattern.cols) {
-            let (i, j) = (self.iperm[r], self.iperm[c]);
-            let (row, col) = (i.min(j), i.max(j));
-            count[col + 1] += 1;
-            targets.push((row, col));
-        }
-        for j in 0..n {
-            count[j + 1] += count[j];
-        }
-        self.a_colptr = count.clone();
-        self.a_rowidx = vec![0; pattern.nnz()];
+        let upper = PermutedUpper::new(pattern, &self.iperm);
         self.a_values = vec![0.0; pattern.nnz()];
-        self.entry_slot = vec![0; pattern.nnz()];
-        let mut next = count;
-        for (k, &(row, col)) in targets.iter().enumerate() {
-            let slot = next[col];
-            next[col] += 1;
-            self.a_rowidx[slot] = row;
-            self.entry_slot[k] = slot;
-        }
         self.entry_rows = pattern
             .rows
             .iter()
             .zip(&pattern.cols)
             .map(|(&r, &c)| (r, c))
             .collect();
-    }
-
-    /// Elimination tree and column counts of `L` (QDLDL's `etree`).
-    fn symbolic(&mut self) {
-        let n = self.n;
-        let mut work = vec![NONE; n];
-        let mut lnz = vec![0usize; n];
-        self.etree = vec![NONE; n];
-        for j in 0..n {
-            work[j] = j;
-            for p in self.a_colptr[j]..self.a_colptr[j + 1] {
-                let mut i = self.a_rowidx[p];
-                if i == j {
-                    continue;
-                }
-                while work[i] != j {
-                    if self.etree[i] == NONE {
-                        self.etree[i] = j;
-                    }
-                    lnz[i] += 1;
-                    work[i] = j;
-                    i = self.etree[i];
-                    if i == NONE {
-                        break;
-                    }
-                }
-            }
-        }
-        self.l_colptr = Vec::with_capacity(n + 1);
+        self.a_colptr = upper.colptr.clone();
+        self.a_rowidx = upper.rowidx.clone();
+        self.entry_slot = upper.entry_slot.clone();
+        let (etree, lnz) = upper.elimination_tree();
+        self.etree = etree;
+        self.l_colptr = Vec::with_capacity(self.n + 1);
         self.l_colptr.push(0);
         for &c in &lnz {
             let last = self.l_colptr.last().copied().unwrap_or(0);
             self.l_colptr.push(last + c);
         }
+    }
+
+    /// Storage of `L` and the numeric workspace.
+    fn symbolic(&mut self) {
+        let n = self.n;
         let total = self.l_colptr.last().copied().unwrap_or(0);
         self.l_rowidx = vec![0; total];
         self.l_values = vec![0.0; total];

@@ -46,9 +46,16 @@
 
 pub mod ldlt;
 pub mod ordering;
+mod pairing;
+mod panel;
+pub mod supernodal;
+mod symbolic;
 pub mod symmetric;
+#[cfg(test)]
+mod test_support;
 
 pub use ldlt::SimplicialLdlt;
+pub use supernodal::{SupernodalLdlt, SupernodalSettings};
 pub use symmetric::SymmetricPattern;
 
 use thiserror::Error;
@@ -99,6 +106,9 @@ pub enum LinSolveError {
     /// The fill-reducing ordering failed.
     #[error("ordering failed: {0}")]
     Ordering(String),
+    /// A backend setting is out of range (the field is named).
+    #[error("invalid linear-solver setting: {0}")]
+    InvalidSettings(&'static str),
 }
 
 /// A sparse symmetric (indefinite) factorisation backend.
