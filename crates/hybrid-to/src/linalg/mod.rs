@@ -39,6 +39,23 @@
 //! the factorisation; it is reported as a singular matrix (`zero > 0`), and
 //! the caller regularises or re-analyses with the offending primal node
 //! moved after its dual neighbours ([`SimplicialLdlt::defer`]).
+//!
+//! The second backend, [`SupernodalLdlt`], needs no static regularisation
+//! for an exact inertia: a supernodal left-looking `L D Lᵀ` whose `D` has
+//! 1×1 and 2×2 blocks, with Bunch–Kaufman pivoting inside each supernode
+//! (dense panel kernels). A node with a (numerically) zero diagonal — a
+//! constraint row, or a variable that enters only linearly — that AMD would
+//! eliminate before all its neighbours is moved next to its first
+//! neighbour (no fill changes) and kept in its supernode, so the stable
+//! 2×2 pivot `[0 a; a d]` (one eigenvalue of each sign) is available; a
+//! zero pivot without a partner in its supernode gives that node a partner
+//! (a pair in the compressed graph AMD orders) and orders again. The order
+//! is chosen at the first factorisation (it needs the values to see which
+//! diagonals are zero) and reused. Limitation: pivots are searched only
+//! inside supernodes, so a non-singular matrix can still stop at a zero
+//! pivot (reported, the inertia is never wrong); on the very sparse KKT
+//! matrices here (supernodes of 1–7 columns) it executes about 1.3–2.2×
+//! the instructions of the simplicial factor.
 
 // Index loops over several parallel arrays are the clearest form of
 // the numerical kernels here.

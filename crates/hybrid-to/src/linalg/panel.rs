@@ -60,16 +60,21 @@ pub(crate) enum PanelResult {
     },
 }
 
-/// Swaps positions `a` and `b` of the diagonal block (rows and columns).
-fn swap(p: &mut [f64], nrows: usize, w: usize, a: usize, b: usize) {
+/// Swaps positions `a < b` of the diagonal block (rows and columns) in
+/// lower-triangular storage; the rows below the block swap columns.
+fn swap(p: &mut [f64], nrows: usize, a: usize, b: usize) {
     if a == b {
         return;
     }
-    for i in 0..nrows {
-        p.swap(i + a * nrows, i + b * nrows);
-    }
-    for j in 0..w {
+    for j in 0..a {
         p.swap(a + j * nrows, b + j * nrows);
+    }
+    p.swap(a + a * nrows, b + b * nrows);
+    for i in a + 1..b {
+        p.swap(i + a * nrows, b + i * nrows);
+    }
+    for i in b + 1..nrows {
+        p.swap(i + a * nrows, i + b * nrows);
     }
 }
 
@@ -89,13 +94,7 @@ pub(crate) fn factor_panel(
     if w == 1 {
         return factor_single(p, zero_threshold[0], out);
     }
-    // Make the diagonal block fully symmetric (only its lower triangle was
-    // assembled).
-    for j in 0..w {
-        for i in j + 1..w {
-            p[j + i * nrows] = p[i + j * nrows];
-        }
-    }
+    // Only the lower triangle of the diagonal block is read or written.
     for (i, lp) in out.local_perm.iter_mut().enumerate() {
         *lp = i;
     }
@@ -124,19 +123,20 @@ pub(crate) fn factor_panel(
             false
         } else {
             let mut sigma = 0.0f64;
-            for j in k..w {
-                if j != r {
-                    sigma = sigma.max(p[r + j * nrows].abs());
-                }
+            for j in k..r {
+                sigma = sigma.max(p[r + j * nrows].abs());
+            }
+            for i in r + 1..w {
+                sigma = sigma.max(p[i + r * nrows].abs());
             }
             if akk * sigma >= ALPHA * lambda * lambda {
                 false
             } else if p[r + r * nrows].abs() >= ALPHA * sigma {
-                swap(p, nrows, w, k, r);
+                swap(p, nrows, k, r);
                 out.local_perm.swap(k, r);
                 false
             } else {
-                swap(p, nrows, w, k + 1, r);
+                swap(p, nrows, k + 1, r);
                 out.local_perm.swap(k + 1, r);
                 true
             }
@@ -167,7 +167,7 @@ pub(crate) fn factor_panel(
                 let (ck, rest) = p.split_at_mut(j * nrows);
                 let (col_k, col_k1) = ck[k * nrows..].split_at(nrows);
                 let col_j = &mut rest[..nrows];
-                for i in k + 2..nrows {
+                for i in j..nrows {
                     col_j[i] -= col_k[i] * m0 + col_k1[i] * m1;
                 }
             }
@@ -197,7 +197,7 @@ pub(crate) fn factor_panel(
                 let (ck, rest) = p.split_at_mut(j * nrows);
                 let col_k = &ck[k * nrows..k * nrows + nrows];
                 let col_j = &mut rest[..nrows];
-                for i in k + 1..nrows {
+                for i in j..nrows {
                     col_j[i] -= col_k[i] * m;
                 }
             }

@@ -684,6 +684,13 @@ impl SymmetricFactor for SupernodalLdlt {
             let rows = &s.rows[s.rows_ptr[sn]..s.rows_ptr[sn + 1]];
             let nrows = rows.len();
             let panel = &self.values[s.val_ptr[sn]..s.val_ptr[sn + 1]];
+            if w == 1 {
+                let xk = x[f];
+                for (&r, &v) in rows[1..].iter().zip(&panel[1..]) {
+                    x[r] -= v * xk;
+                }
+                continue;
+            }
             let lp = &self.local_perm[f..l];
             let piv = &self.pivots[f..l];
             for i in 0..w {
@@ -704,12 +711,12 @@ impl SymmetricFactor for SupernodalLdlt {
             for i in 0..w {
                 x[f + lp[i]] = xs[i];
             }
-            for i in w..nrows {
-                let mut acc = 0.0;
-                for k in 0..w {
-                    acc += panel[i + k * nrows] * xs[k];
+            for k in 0..w {
+                let xk = xs[k];
+                let col = &panel[k * nrows + w..(k + 1) * nrows];
+                for (&r, &v) in rows[w..].iter().zip(col) {
+                    x[r] -= v * xk;
                 }
-                x[rows[i]] -= acc;
             }
         }
         // Backward: D z = y, then Lᵀ x = z.
@@ -719,6 +726,14 @@ impl SymmetricFactor for SupernodalLdlt {
             let rows = &s.rows[s.rows_ptr[sn]..s.rows_ptr[sn + 1]];
             let nrows = rows.len();
             let panel = &self.values[s.val_ptr[sn]..s.val_ptr[sn + 1]];
+            if w == 1 {
+                let mut xk = x[f] * self.d_inv_diag[f];
+                for (&r, &v) in rows[1..].iter().zip(&panel[1..]) {
+                    xk -= v * x[r];
+                }
+                x[f] = xk;
+                continue;
+            }
             let lp = &self.local_perm[f..l];
             let piv = &self.pivots[f..l];
             let (dd, doff) = (&self.d_inv_diag[f..l], &self.d_inv_off[f..l]);
