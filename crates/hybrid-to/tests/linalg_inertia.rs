@@ -71,16 +71,17 @@ fn dense_inertia(p: &SymmetricPattern, v: &[f64]) -> (usize, usize, f64) {
     (pos, eig.len() - pos, small / big.max(f64::MIN_POSITIVE))
 }
 
-fn parts() -> impl Strategy<
-    Value = (
-        usize,
-        usize,
-        Vec<f64>,
-        Vec<f64>,
-        Vec<(usize, usize, f64)>,
-        f64,
-    ),
-> {
+/// `(n, linear, h_diag, a_own, extra couplings, δ_c)` of [`kkt`].
+type Parts = (
+    usize,
+    usize,
+    Vec<f64>,
+    Vec<f64>,
+    Vec<(usize, usize, f64)>,
+    f64,
+);
+
+fn parts() -> impl Strategy<Value = Parts> {
     (3usize..14).prop_flat_map(|n| {
         (
             Just(n),
