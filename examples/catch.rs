@@ -135,7 +135,12 @@ fn print_summary(run: &CatchRun) {
         "    contact selection (CD-SQP)     {:8.3}",
         t.contact_selection
     );
-    println!("    MMTO (first, cold)             {:8.3}", t.mmto);
+    let first = run.timeline.first_plan();
+    let start = match first {
+        Some(p) if p.warm => "warm from the stored guess",
+        _ => "cold",
+    };
+    println!("    MMTO (first, {start}) {:8.3}", t.mmto);
     println!(
         "    first plan total               {:8.3}",
         t.first_plan_total
@@ -147,7 +152,10 @@ fn print_summary(run: &CatchRun) {
         r.replan_ms_median,
         run.timeline.replan_mmto_ms_median()
     );
-    if let Some(p) = run.timeline.first_plan() {
+    if let Some(ms) = run.timeline.stored_guess_ms {
+        println!("    stored guess (nominal throw, before the run) {ms:.3}");
+    }
+    if let Some(p) = first {
         println!(
             "  first plan at t = {:.3} s, planned contact at {:.3} s",
             p.t,

@@ -141,6 +141,25 @@ fn perception_on_a_swing_gives_surface_contacts_and_a_contact_time() {
     assert_eq!(again.input.contact_time_guess, t_c);
     assert!(again.search_status.is_none());
     assert!(again.input.t0 > input.t0);
+
+    // From the true state instead of the estimate (a nominal throw for a stored
+    // guess): the same contact time and nearly the same contacts, and the re-plan
+    // memory above is untouched.
+    let at_ready = truth
+        .predict(0.0, &start, &[0.1])
+        .unwrap_or_else(|e| panic!("{e}"));
+    let nominal = perception
+        .perceive_state(0.1, &at_ready[0].state, &arms)
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!((nominal.input.contact_time_guess - t_c).abs() < 1e-9);
+    for (a, b) in nominal.input.contacts.iter().zip(&input.contacts) {
+        assert!((a.point_body - b.point_body).norm() < 0.02);
+    }
+    assert_eq!(nominal.input.object_state, at_ready[0].state);
+    let third = perception.perceive(&arms).unwrap_or_else(|e| panic!("{e}"));
+    assert!(third.search_status.is_none(), "perceive_state kept the memory");
+    assert_eq!(third.input.contacts, input.contacts);
+    assert!(perception.predict_state(0.2, &start, 0.1).is_err());
 }
 
 /// A plan that moves each pad 0.15 m towards the centre line with a smooth profile

@@ -374,3 +374,38 @@ fn conveyor_catch_ends_at_the_belt_velocity() {
         assert!((last.velocity - belt).norm() < 1e-9);
     }
 }
+
+#[test]
+fn a_stored_guess_makes_the_first_real_plan_warm() {
+    // Prime with the nominal throw, then plan a perturbed one (as noisy data would
+    // give): the first real plan starts warm and converges in fewer iterations.
+    let nominal = flying_input();
+    let mut planner = Planner::new(PlannerConfig::default(), PlannerVariant::Aware)
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(!planner.has_stored_guess());
+    let primed = planner.prime(&nominal).unwrap_or_else(|e| panic!("{e}"));
+    assert!(primed.converged);
+    assert!(planner.has_stored_guess());
+    assert!(planner.last_details().is_none(), "priming is not a plan");
+    let mut actual = nominal.clone();
+    actual.object_state.linear_velocity += Vector3::new(0.01, -0.02, 0.01);
+    actual.object_state.position += Vector3::new(0.002, 0.0, -0.001);
+    let first = planner.plan(&actual).unwrap_or_else(|e| panic!("{e}"));
+    let mut cold_planner = Planner::new(PlannerConfig::default(), PlannerVariant::Aware)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let cold = cold_planner.plan(&actual).unwrap_or_else(|e| panic!("{e}"));
+    println!(
+        "primed {} it; first plan warm {} it, cold {} it",
+        primed.iterations, first.stats.iterations, cold.stats.iterations
+    );
+    assert!(first.stats.converged && first.stats.warm);
+    assert!(!planner.has_stored_guess(), "the guess is used once");
+    assert!(first.stats.iterations < cold.stats.iterations);
+    assert!(
+        (first.stats.objective - cold.stats.objective).abs()
+            <= 1e-3 * cold.stats.objective.abs().max(1.0)
+    );
+    // Reset forgets the guess.
+    planner.reset();
+    assert!(!planner.has_stored_guess());
+}

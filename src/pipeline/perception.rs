@@ -18,7 +18,7 @@ use contact::{
 };
 use estimation::{
     BodyModel, Ekf, EkfSettings, Environment, Estimate, PoseMeasurement, Predictor,
-    PredictorSettings, TrajectoryKnot, UpdateOutcome,
+    PredictorSettings, RigidBodyState, TrajectoryKnot, UpdateOutcome,
 };
 use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -132,6 +132,32 @@ pub struct Perceived {
     pub search_status: Option<SearchStatus>,
     /// Module timings.
     pub timings: PerceptionTimings,
+}
+
+/// What prediction, knot and contact selection found for one input.
+struct Found {
+    knot: TrajectoryKnot,
+    trajectory: Vec<TrajectoryKnot>,
+    contacts: Vec<ContactChoice>,
+    search_status: Option<SearchStatus>,
+}
+
+/// Two arms with finite states.
+fn check_arms(arms: &[ArmStart]) -> Result<()> {
+    if arms.len() != 2 {
+        return Err(PipelineError::input(
+            "arms",
+            format!("need 2, got {}", arms.len()),
+        ));
+    }
+    let finite = |v: &Vector3<f64>| v.iter().all(|x| x.is_finite());
+    if !arms
+        .iter()
+        .all(|a| finite(&a.position) && finite(&a.velocity))
+    {
+        return Err(PipelineError::input("arms", "non-finite arm state"));
+    }
+    Ok(())
 }
 
 /// The index of the knot whose position is nearest `centre`, among those at or after
@@ -290,19 +316,7 @@ impl Perception {
     /// [`PipelineError::InvalidInput`] for other than two arms or non-finite arm
     /// states, prediction and contact-search errors.
     pub fn perceive(&mut self, arms: &[ArmStart]) -> Result<Perceived> {
-        if arms.len() != 2 {
-            return Err(PipelineError::input(
-                "arms",
-                format!("need 2, got {}", arms.len()),
-            ));
-        }
-        let finite = |v: &Vector3<f64>| v.iter().all(|x| x.is_finite());
-        if !arms
-            .iter()
-            .all(|a| finite(&a.position) && finite(&a.velocity))
-        {
-            return Err(PipelineError::input("arms", "non-finite arm state"));
-        }
+        check_arms(arms)?;
         let estimate = match self.ekf.estimate() {
             Some(e) if self.is_ready() => *e,
             _ => {
@@ -327,23 +341,10 @@ impl Perception {
                 (knot, knots)
             }
             None => {
-                let steps = (self.settings.horizon_s / self.settings.knot_dt_s).ceil() as usize;
-                self.times.clear();
-                self.times
-                    .extend((0..=steps).map(|k| estimate.t + k as f64 * self.settings.knot_dt_s));
-                let trajectory =
-                    self.predictor
-                        .predict(estimate.t, &estimate.state, &self.times)?;
-                let centre = self.layout.catch_target();
-                let index =
-                    nearest_knot(&trajectory, &centre, estimate.t + self.settings.min_lead_s)
-                        .ok_or_else(|| {
-                            PipelineError::input("trajectory", "no finite predicted knot")
-                        })?;
-                let knot = *trajectory
-                    .get(index)
-                    .ok_or_else(|| PipelineError::input("trajectory", "knot out of range"))?;
-                (knot, trajectory)
+                let mut times = std::mem::take(&mut self.times);
+                let found = self.catch_knot(estimate.t, &estimate.state, &mut times);
+                self.times = times;
+                found?
             }
         };
         let prediction_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -365,31 +366,123 @@ impl Perception {
         };
         self.contact_time = Some(knot.t);
         self.contacts = Some(contacts.clone());
-        let pose = knot.state.pose();
-        let contact_points_world = contacts
+        let timings = PerceptionTimings {
+            estimation_ms: self.last_update_ms,
+            prediction_ms,
+            contact_selection_ms,
+        };
+        let found = Found {
+            knot,
+            trajectory,
+            contacts,
+            search_status,
+        };
+        Ok(self.assemble(estimate.t, &estimate.state, arms, found, timings))
+    }
+
+    /// The planner's input for an object known to be at `state` at time `t` (s), for
+    /// arms at `arms`: prediction, knot selection and contact selection as in
+    /// [`Self::perceive`], but from the given state instead of the filter's estimate,
+    /// and without changing what `perceive` keeps between re-plans. Used before any
+    /// data arrives, e.g. to solve a nominal throw whose plan becomes the stored initial
+    /// guess of the first real plan (the paper's stored guesses).
+    ///
+    /// # Errors
+    /// As [`Self::perceive`], except that no data is needed.
+    pub fn perceive_state(
+        &self,
+        t: f64,
+        state: &RigidBodyState,
+        arms: &[ArmStart],
+    ) -> Result<Perceived> {
+        check_arms(arms)?;
+        let start = Instant::now();
+        let (knot, trajectory) = self.catch_knot(t, state, &mut Vec::new())?;
+        let prediction_ms = start.elapsed().as_secs_f64() * 1e3;
+        let start = Instant::now();
+        let (contacts, status) = self.select_contacts(&knot, None)?;
+        let timings = PerceptionTimings {
+            estimation_ms: 0.0,
+            prediction_ms,
+            contact_selection_ms: start.elapsed().as_secs_f64() * 1e3,
+        };
+        let found = Found {
+            knot,
+            trajectory,
+            contacts,
+            search_status: Some(status),
+        };
+        Ok(self.assemble(t, state, arms, found, timings))
+    }
+
+    /// The object's predicted state at time `t` (s) from `state` at `t0`, with the
+    /// environment model: where a nominal throw is when the first plan is due.
+    ///
+    /// # Errors
+    /// Prediction errors; `t` before `t0`.
+    pub fn predict_state(&self, t0: f64, state: &RigidBodyState, t: f64) -> Result<RigidBodyState> {
+        if t.is_nan() || t0.is_nan() || t < t0 {
+            return Err(PipelineError::input("t", "must not precede t0"));
+        }
+        let knots = self.predictor.predict(t0, state, &[t])?;
+        knots
+            .first()
+            .map(|k| k.state)
+            .ok_or_else(|| PipelineError::input("trajectory", "no predicted knot"))
+    }
+
+    /// Predicts from `state` at `t` over the horizon (knots into `times`) and picks
+    /// the knot nearest the catch target.
+    fn catch_knot(
+        &self,
+        t: f64,
+        state: &RigidBodyState,
+        times: &mut Vec<f64>,
+    ) -> Result<(TrajectoryKnot, Vec<TrajectoryKnot>)> {
+        let steps = (self.settings.horizon_s / self.settings.knot_dt_s).ceil() as usize;
+        times.clear();
+        times.extend((0..=steps).map(|k| t + k as f64 * self.settings.knot_dt_s));
+        let trajectory = self.predictor.predict(t, state, times)?;
+        let centre = self.layout.catch_target();
+        let index = nearest_knot(&trajectory, &centre, t + self.settings.min_lead_s)
+            .ok_or_else(|| PipelineError::input("trajectory", "no finite predicted knot"))?;
+        let knot = *trajectory
+            .get(index)
+            .ok_or_else(|| PipelineError::input("trajectory", "knot out of range"))?;
+        Ok((knot, trajectory))
+    }
+
+    /// The planner's input and the perception record for the object at `state` at `t`.
+    fn assemble(
+        &self,
+        t: f64,
+        state: &RigidBodyState,
+        arms: &[ArmStart],
+        found: Found,
+        timings: PerceptionTimings,
+    ) -> Perceived {
+        let pose = found.knot.state.pose();
+        let contact_points_world = found
+            .contacts
             .iter()
             .map(|c| pose.transform_point(&Point3::from(c.point_body)).coords)
             .collect();
-        Ok(Perceived {
+        Perceived {
             input: PlanningInput {
-                t0: estimate.t,
-                object_state: estimate.state,
+                t0: t,
+                object_state: *state,
                 body: self.body.clone(),
                 environment: self.environment,
-                contacts,
+                contacts: found.contacts,
                 arms: arms.to_vec(),
-                contact_time_guess: knot.t,
+                contact_time_guess: found.knot.t,
             },
-            knot,
-            trajectory,
+            knot: found.knot,
+            trajectory: found.trajectory,
             contact_points_world,
-            search_status,
-            timings: PerceptionTimings {
-                estimation_ms: self.last_update_ms,
-                prediction_ms,
-                contact_selection_ms,
-            },
-        })
+            search_status: found.search_status,
+            timings,
+        }
     }
 
     /// CD-SQP at the knot's pose and velocity; initial points on the faces facing the

@@ -57,6 +57,14 @@ pub struct SystemSettings {
     pub object_feedback: bool,
     /// Stiffness holding the pads before the first plan (N/m). Default 2000.
     pub hold_stiffness_n_m: f64,
+    /// Before the run, plan the scenario's *nominal* throw (from
+    /// [`crate::scenario::Scenario::nominal`], predicted to the end of the first
+    /// `min_data_s` of data, with the pads at their start) and keep that solution as
+    /// the stored initial guess of the first real plan, which then starts warm (the
+    /// paper's stored initial guesses). Default true. The guess is computed before any
+    /// measurement, so its cost is not part of the first-plan latency; it is reported
+    /// as [`Timeline::stored_guess_ms`]. False: the first plan is a cold solve.
+    pub stored_guess: bool,
     /// Perception settings.
     pub perception: PerceptionSettings,
     /// Control settings (mass, stiffness clamp and damping ratio are overwritten by the
@@ -80,6 +88,7 @@ impl Default for SystemSettings {
             duration_s: None,
             object_feedback: true,
             hold_stiffness_n_m: 2000.0,
+            stored_guess: true,
             perception: PerceptionSettings::default(),
             control: ControlSettings::default(),
             planner: PlannerConfig::default(),
@@ -117,6 +126,37 @@ impl SystemSettings {
         }
         Ok(())
     }
+}
+
+/// Primes `planner` with the plan of `setup`'s nominal throw (see
+/// [`SystemSettings::stored_guess`]) and returns what that cost (ms). A nominal plan
+/// that does not converge leaves no guess (the first plan is then cold).
+fn store_nominal_guess(
+    planner: &mut Planner,
+    perception: &Perception,
+    setup: &ScenarioSetup,
+) -> Result<f64> {
+    let start = Instant::now();
+    let nominal = setup.scenario.nominal();
+    let t_ready = perception.settings().min_data_s;
+    let state = perception.predict_state(0.0, &nominal.init.object_state, t_ready)?;
+    let arms: Vec<_> = setup
+        .init
+        .pads
+        .iter()
+        .map(|p| crate::plan::ArmStart {
+            position: p.position,
+            velocity: p.velocity,
+        })
+        .collect();
+    let perceived = perception.perceive_state(t_ready, &state, &arms)?;
+    let stats = planner
+        .prime(&perceived.input)
+        .map_err(|e| PipelineError::input("stored guess", e.to_string()))?;
+    if !stats.converged {
+        planner.reset();
+    }
+    Ok(start.elapsed().as_secs_f64() * 1e3)
 }
 
 /// Carries the joint commands to the robots and returns the joint positions they
@@ -337,8 +377,19 @@ impl<L: JointLink> CatchingSystem<L> {
             &settings.layout,
             settings.perception,
         )?;
-        let planner = Planner::new(settings.planner.clone(), variant)
+        let mut planner = Planner::new(settings.planner.clone(), variant)
             .map_err(|e| PipelineError::input("planner", e.to_string()))?;
+        let mut timeline = Timeline::default();
+        if settings.stored_guess {
+            // Only a speed-up: without a guess the first plan is cold.
+            match store_nominal_guess(&mut planner, &perception, setup) {
+                Ok(ms) => timeline.stored_guess_ms = Some(ms),
+                Err(e) => {
+                    tracing::warn!(error = %e, "no stored guess: the first plan will be cold");
+                    planner.reset();
+                }
+            }
+        }
         let controller = DualArmController::new(&settings.layout, settings.control)?;
         let duration = settings.duration_s.unwrap_or(setup.duration_s);
         Ok(Self {
@@ -352,7 +403,7 @@ impl<L: JointLink> CatchingSystem<L> {
             rng: ChaCha8Rng::seed_from_u64(seed),
             plan: None,
             first_plan: None,
-            timeline: Timeline::default(),
+            timeline,
             ticks: Vec::new(),
             next_observation: 0.0,
             duration,

@@ -82,6 +82,10 @@ pub struct Timeline {
     pub first_measurement_t: Option<f64>,
     /// Simulated time of the first contact, if any (s).
     pub first_contact_t: Option<f64>,
+    /// Wall-clock cost of the stored initial guess, computed before the run from the
+    /// scenario's nominal throw (ms); `None` without one.
+    #[serde(default)]
+    pub stored_guess_ms: Option<f64>,
 }
 
 impl Timeline {

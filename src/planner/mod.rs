@@ -225,11 +225,51 @@ fn worst_constraint(compiled: &mut Compiled, x: &[f64]) -> Option<(String, f64)>
         .map(|(name, v)| (name.clone(), v))
 }
 
+/// A cold solve from the cold guess, with a fresh solver: state kept from an
+/// earlier solve (e.g. its last regularisation) must not steer a cold start.
+fn cold_solve(
+    compiled: &mut Compiled,
+    config: &PlannerConfig,
+    prep: &input::Prepared,
+    input: &PlanningInput,
+    params: &[f64],
+    settings: IpmSettings,
+) -> Result<Solution, PlannerError> {
+    compiled.nlp.start = guess::cold_guess(config, &compiled.layout, prep, input, params);
+    compiled.solver = IpmSolver::new(settings).map_err(|e| PlannerError::Model(e.to_string()))?;
+    Ok(compiled.solver.solve(&mut compiled.nlp))
+}
+
+/// Barrier settings of a cold solve; [`Planner::prime`] retries with the others.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum ColdStart {
+    /// The IPM's defaults (monotone barrier from μ₀ = 0.1).
+    Default,
+    /// Adaptive (Mehrotra probing) barrier.
+    Adaptive,
+    /// Monotone barrier from μ₀ = 1e-3.
+    LowBarrier,
+}
+
+impl ColdStart {
+    fn apply(self, s: &mut IpmSettings) {
+        match self {
+            Self::Default => {}
+            Self::Adaptive => {
+                s.barrier_strategy = hybrid_to::solvers::ipm::BarrierStrategy::Adaptive
+            }
+            Self::LowBarrier => s.mu_init = 1e-3,
+        }
+    }
+}
+
 /// The previous solve, for warm starts.
 struct Previous {
     solution: Solution,
     t0: f64,
     dt_free: f64,
+    /// Solved by [`Planner::prime`] for a nominal input, not for this run's data.
+    stored: bool,
 }
 
 /// The catching planner (see the module docs).
@@ -239,6 +279,7 @@ pub struct Planner {
     compiled: Option<Compiled>,
     previous: Option<Previous>,
     details: Option<PlanDetails>,
+    cold_start: ColdStart,
 }
 
 impl std::fmt::Debug for Planner {
@@ -264,6 +305,7 @@ impl Planner {
             compiled: None,
             previous: None,
             details: None,
+            cold_start: ColdStart::Default,
         })
     }
 
@@ -282,18 +324,62 @@ impl Planner {
         self.previous = None;
     }
 
+    /// Solves `input` (typically a nominal throw, before any data) and keeps its
+    /// solution as the stored initial guess of the next plan, which then starts warm
+    /// (as the paper's stored guesses): the model is compiled and the first real plan
+    /// needs a few warm iterations instead of a cold solve. When the warm solve from a
+    /// stored guess fails, that plan falls back to a cold solve. A different model
+    /// structure (environment, sizes) discards the guess.
+    ///
+    /// # Errors
+    /// As [`Self::plan`].
+    pub fn prime(&mut self, input: &PlanningInput) -> Result<PlanStats, PlannerError> {
+        // Offline, so robustness is worth a retry: the cold IPM is sensitive to its
+        // barrier schedule on some exact (noise-free) nominal inputs.
+        let mut stats = None;
+        for start in [
+            ColdStart::Default,
+            ColdStart::Adaptive,
+            ColdStart::LowBarrier,
+        ] {
+            self.previous = None;
+            self.cold_start = start;
+            let result = self.plan(input);
+            self.cold_start = ColdStart::Default;
+            let s = result?.stats;
+            stats = Some(s);
+            if s.converged {
+                break;
+            }
+        }
+        if let Some(previous) = self.previous.as_mut() {
+            previous.stored = true;
+        }
+        self.details = None;
+        stats.ok_or_else(|| PlannerError::Model("no priming attempt".to_owned()))
+    }
+
+    /// Whether the next plan starts from a stored guess of [`Self::prime`].
+    pub fn has_stored_guess(&self) -> bool {
+        self.previous.as_ref().is_some_and(|p| p.stored)
+    }
+
     /// Figures of the last plan (impact speeds, peaks, stiffness, sizes).
     pub fn last_details(&self) -> Option<&PlanDetails> {
         self.details.as_ref()
     }
 
     fn solver_settings(&self, warm: bool) -> IpmSettings {
-        // Warm: the reference's Ipopt warm-start options (μ₀ = 1e-3, pushes 1e-6).
-        let mut s = if warm {
-            crate::mmto_reference::warm_start_settings(self.config.tol)
-        } else {
-            IpmSettings::default()
-        };
+        let mut s = IpmSettings::default();
+        if !warm {
+            self.cold_start.apply(&mut s);
+        }
+        if warm {
+            s.warm_start_mu_init = self.config.warm_barrier_init;
+            s.warm_start_bound_push = self.config.warm_bound_push;
+            s.warm_start_bound_frac = self.config.warm_bound_push;
+            s.warm_start_mult_bound_push = self.config.warm_bound_push;
+        }
         s.tol = self.config.tol;
         s.max_iter = self.config.max_iter;
         s.kkt_static_regularisation = self.config.kkt_static_regularisation;
@@ -347,10 +433,9 @@ impl Planner {
         let Some(compiled) = self.compiled.as_mut() else {
             return Err(PlannerError::Model("no compiled model".to_owned()));
         };
-        let layout = &compiled.layout;
-        let params = prep.parameters(config, layout, input);
+        let params = prep.parameters(config, &compiled.layout, input);
         for (i, p) in params.iter().enumerate() {
-            let j = layout.params + i;
+            let j = compiled.layout.params + i;
             if let (Some(lo), Some(hi)) = (
                 compiled.nlp.bounds.x_lower.get_mut(j),
                 compiled.nlp.bounds.x_upper.get_mut(j),
@@ -360,10 +445,10 @@ impl Planner {
             }
         }
         let previous = self.previous.as_ref().filter(|_| warm_allowed);
-        let solution = match previous {
+        let (solution, warm) = match previous {
             Some(prev) => {
                 let x = guess::shifted_guess(
-                    layout,
+                    &compiled.layout,
                     &prev.solution.x,
                     prev.t0,
                     prev.dt_free,
@@ -377,18 +462,18 @@ impl Planner {
                     z_upper: Some(prev.solution.z_upper.clone()),
                 };
                 let _ = compiled.solver.set_settings(warm_settings);
-                compiled.solver.solve_from(&mut compiled.nlp, &start)
-            }
-            None => {
-                compiled.nlp.start = guess::cold_guess(config, layout, &prep, input, &params);
-                // A fresh solver: state kept from an earlier solve (e.g. its
-                // last regularisation) must not steer a cold start.
-                match IpmSolver::new(cold_settings) {
-                    Ok(solver) => compiled.solver = solver,
-                    Err(e) => return Err(PlannerError::Model(e.to_string())),
+                let warm = compiled.solver.solve_from(&mut compiled.nlp, &start);
+                if prev.stored && !warm.status.is_success() {
+                    let cold = cold_solve(compiled, config, &prep, input, &params, cold_settings)?;
+                    (cold, false)
+                } else {
+                    (warm, true)
                 }
-                compiled.solver.solve(&mut compiled.nlp)
             }
+            None => (
+                cold_solve(compiled, config, &prep, input, &params, cold_settings)?,
+                false,
+            ),
         };
         let converged = solution.status.is_success();
         let stats = PlanStats {
@@ -397,11 +482,11 @@ impl Planner {
             objective: solution.objective,
             violation: solution.kkt.primal_infeasibility,
             converged,
-            warm: previous.is_some(),
+            warm,
         };
         let ctx = output::OutputContext {
             config,
-            layout,
+            layout: &compiled.layout,
             prep: &prep,
             constraints: compiled.nlp.problem.m(),
         };
@@ -429,6 +514,7 @@ impl Planner {
             solution,
             t0: prep.t0,
             dt_free: prep.dt_free,
+            stored: false,
         });
         self.details = Some(details);
         Ok(plan)
