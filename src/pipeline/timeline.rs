@@ -192,6 +192,7 @@ mod tests {
             ik_ms: vec![0.1, 0.3, 0.2],
             first_measurement_t: Some(0.0),
             first_contact_t: None,
+            stored_guess_ms: None,
         };
         assert_eq!(timeline.replan_count(), 3);
         assert_eq!(timeline.replan_mmto_ms_median(), 2.0);
