@@ -61,10 +61,43 @@ struct FriArm {
     _sim: JoinHandle<iiwa_driver::Result<SimSummary>>,
 }
 
-/// Two FRI sessions; a tick answers one monitoring message of each.
+/// Two FRI sessions; a tick answers one monitoring message of each. The sessions
+/// start on the first tick, so that what the system does before the run (its stored
+/// initial guess) does not keep the controllers waiting.
 struct FriLink {
-    arms: [FriArm; 2],
+    start: [JointVector; 2],
+    period_ms: u32,
+    session_s: f64,
+    arms: Option<[FriArm; 2]>,
     timeouts: u64,
+}
+
+fn fri_error(reason: impl Into<String>) -> PipelineError {
+    PipelineError::InvalidInput {
+        name: "FRI",
+        reason: reason.into(),
+    }
+}
+
+impl FriLink {
+    /// The running sessions, started (and brought to COMMANDING_ACTIVE holding the
+    /// start posture) on first use.
+    fn arms(&mut self) -> Result<&mut [FriArm; 2], PipelineError> {
+        if self.arms.is_none() {
+            let driver = |e: anyhow::Error| fri_error(e.to_string());
+            let mut arms = [
+                FriArm::start(self.start[0], self.period_ms, self.session_s).map_err(driver)?,
+                FriArm::start(self.start[1], self.period_ms, self.session_s).map_err(driver)?,
+            ];
+            for arm in &mut arms {
+                if !arm.answer_active()? {
+                    return Err(fri_error("a session never reached COMMANDING_ACTIVE"));
+                }
+            }
+            self.arms = Some(arms);
+        }
+        self.arms.as_mut().ok_or_else(|| fri_error("no sessions"))
+    }
 }
 
 impl FriArm {
@@ -114,13 +147,17 @@ impl JointLink for FriLink {
         _t: f64,
         commands: &[JointVector; 2],
     ) -> Result<[JointVector; 2], PipelineError> {
-        for (arm, q) in self.arms.iter_mut().zip(commands) {
+        let mut timeouts = 0;
+        let arms = self.arms()?;
+        for (arm, q) in arms.iter_mut().zip(commands) {
             arm.relay.command = *q;
             if !arm.answer_active()? {
-                self.timeouts += 1;
+                timeouts += 1;
             }
         }
-        Ok([self.arms[0].relay.measured, self.arms[1].relay.measured])
+        let measured = [arms[0].relay.measured, arms[1].relay.measured];
+        self.timeouts += timeouts;
+        Ok(measured)
     }
 }
 
@@ -159,19 +196,15 @@ fn main() -> Result<()> {
     layout.pad_start = setup.init.pads.map(|p| p.position);
     let start = DualArmController::new(&layout, ControlSettings::default())?.joints();
     let session_s = setup.duration_s + 30.0;
-    let mut link = FriLink {
-        arms: [
-            FriArm::start(start[0], period_ms, session_s)?,
-            FriArm::start(start[1], period_ms, session_s)?,
-        ],
+    let link = FriLink {
+        start,
+        period_ms,
+        session_s,
+        arms: None,
         timeouts: 0,
     };
-    // Bring both sessions to COMMANDING_ACTIVE, holding the start posture.
-    for arm in &mut link.arms {
-        if !arm.answer_active()? {
-            bail!("an FRI session never reached COMMANDING_ACTIVE");
-        }
-    }
+    // The FRI loop must never wait for a plan.
+    settings.background_planning = true;
     let system = CatchingSystem::with_link(&setup, planner, seed, settings, link)?;
     let (run, link) = system.run_with_link()?;
     let r = &run.report;
@@ -191,7 +224,7 @@ fn main() -> Result<()> {
         "  first plan {:.2} ms, re-plans {} (median {:.2} ms), max joint-velocity ratio {:.3}",
         r.timing_ms.first_plan_total, r.replans, r.replan_ms_median, r.max_joint_velocity_ratio
     );
-    for (k, arm) in link.arms.iter().enumerate() {
+    for (k, arm) in link.arms.iter().flatten().enumerate() {
         let s = arm.client.stats();
         println!(
             "  arm {k}: answered {}, missed cycles {}, timeouts {}, step clamps {}",

@@ -157,7 +157,10 @@ fn perception_on_a_swing_gives_surface_contacts_and_a_contact_time() {
     }
     assert_eq!(nominal.input.object_state, at_ready[0].state);
     let third = perception.perceive(&arms).unwrap_or_else(|e| panic!("{e}"));
-    assert!(third.search_status.is_none(), "perceive_state kept the memory");
+    assert!(
+        third.search_status.is_none(),
+        "perceive_state kept the memory"
+    );
     assert_eq!(third.input.contacts, input.contacts);
     assert!(perception.predict_state(0.2, &start, 0.1).is_err());
 }
@@ -295,4 +298,67 @@ proptest! {
             prop_assert!((sp.position - sample.position).norm() <= settings.max_setpoint_offset_m + 1e-12);
         }
     }
+}
+
+/// Paces the loop like a robot link: each tick takes `period` of wall-clock time.
+struct PacedLink {
+    period: std::time::Duration,
+    ticks: usize,
+}
+
+impl impact_catching::pipeline::JointLink for PacedLink {
+    fn exchange(
+        &mut self,
+        _t: f64,
+        commands: &[iiwa_driver::JointVector; 2],
+    ) -> impact_catching::pipeline::Result<[iiwa_driver::JointVector; 2]> {
+        std::thread::sleep(self.period);
+        self.ticks += 1;
+        Ok(*commands)
+    }
+}
+
+#[test]
+fn background_planning_never_blocks_a_tick_and_its_plans_take_over() {
+    use impact_catching::pipeline::{CatchingSystem, SystemSettings};
+    use impact_catching::planner::PlannerVariant;
+    use impact_catching::scenario::Scenario;
+    let setup = Scenario::Conveyor.nominal();
+    let mut settings = SystemSettings::default();
+    settings.background_planning = true;
+    settings.duration_s = Some(0.5);
+    let link = PacedLink {
+        period: std::time::Duration::from_millis(1),
+        ticks: 0,
+    };
+    let mut system = CatchingSystem::with_link(&setup, PlannerVariant::Aware, 3, settings, link)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut slowest_tick = std::time::Duration::ZERO;
+    let mut planned_at = None;
+    while !system.is_finished() {
+        let started = std::time::Instant::now();
+        system.step().unwrap_or_else(|e| panic!("{e}"));
+        slowest_tick = slowest_tick.max(started.elapsed());
+        if planned_at.is_none() && system.plan().is_some() {
+            planned_at = Some(system.world().time());
+        }
+    }
+    let (run, link) = system.finish_with_link();
+    assert_eq!(link.ticks, 500);
+    let first = run
+        .timeline
+        .first_plan()
+        .unwrap_or_else(|| panic!("no plan arrived"));
+    // The first plan is from the estimate at 0.1 s and arrives no earlier than one
+    // tick later (the tick that submitted it did not wait for it).
+    assert!((first.t - 0.1).abs() < 1e-9, "{}", first.t);
+    let arrived = planned_at.unwrap_or_else(|| panic!("never followed"));
+    assert!(arrived > first.t, "applied at {arrived} s");
+    assert!(run.timeline.plans.len() >= 2, "no re-plan finished");
+    assert!(run.timeline.plans.iter().all(|p| p.mmto_ms.is_finite()));
+    println!(
+        "first plan from t = {:.3} s applied at {arrived:.3} s; {} plans; slowest tick {slowest_tick:?}",
+        first.t,
+        run.timeline.plans.len()
+    );
 }

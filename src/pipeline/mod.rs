@@ -39,6 +39,7 @@ pub mod perception;
 pub mod report;
 pub mod system;
 pub mod timeline;
+mod worker;
 
 pub use control::{
     setpoint_from_sample, ArmCommand, CartesianSetpoint, ControlSettings, ControlTick,

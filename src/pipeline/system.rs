@@ -28,9 +28,10 @@ use serde::{Deserialize, Serialize};
 use super::control::{ControlSettings, ControlTick, DualArmController};
 use super::error::{PipelineError, Result};
 use super::layout::{RobotLayout, JOINT2_HEIGHT_M};
-use super::perception::{Perception, PerceptionSettings};
+use super::perception::{Perception, PerceptionSettings, PerceptionTimings};
 use super::report::CatchReport;
 use super::timeline::{PlanEvent, Timeline};
+use super::worker::{Finished, PlannerWorker};
 use crate::commands::{CommandsContext, CommandsFile};
 use crate::plan::{ArmPlan, ContactChoice, ContactMode, Plan, PlanSample, PlanStats};
 use crate::planner::{Planner, PlannerConfig, PlannerVariant};
@@ -65,6 +66,12 @@ pub struct SystemSettings {
     /// measurement, so its cost is not part of the first-plan latency; it is reported
     /// as [`Timeline::stored_guess_ms`]. False: the first plan is a cold solve.
     pub stored_guess: bool,
+    /// Run the planner on its own thread: the control loop submits an input when the
+    /// planner is idle and applies each plan on the tick it arrives, so a tick never
+    /// waits for a plan. Default false (the simulated world: plans apply at the time
+    /// of their data, and runs are reproducible); true for real-time links such as
+    /// FRI, where a tick that waits misses the robot's cycle.
+    pub background_planning: bool,
     /// Perception settings.
     pub perception: PerceptionSettings,
     /// Control settings (mass, stiffness clamp and damping ratio are overwritten by the
@@ -89,6 +96,7 @@ impl Default for SystemSettings {
             object_feedback: true,
             hold_stiffness_n_m: 2000.0,
             stored_guess: true,
+            background_planning: false,
             perception: PerceptionSettings::default(),
             control: ControlSettings::default(),
             planner: PlannerConfig::default(),
@@ -128,35 +136,51 @@ impl SystemSettings {
     }
 }
 
-/// Primes `planner` with the plan of `setup`'s nominal throw (see
-/// [`SystemSettings::stored_guess`]) and returns what that cost (ms). A nominal plan
-/// that does not converge leaves no guess (the first plan is then cold).
-fn store_nominal_guess(
-    planner: &mut Planner,
-    perception: &Perception,
-    setup: &ScenarioSetup,
-) -> Result<f64> {
-    let start = Instant::now();
-    let nominal = setup.scenario.nominal();
-    let t_ready = perception.settings().min_data_s;
-    let state = perception.predict_state(0.0, &nominal.init.object_state, t_ready)?;
-    let arms: Vec<_> = setup
-        .init
-        .pads
-        .iter()
-        .map(|p| crate::plan::ArmStart {
-            position: p.position,
-            velocity: p.velocity,
-        })
-        .collect();
-    let perceived = perception.perceive_state(t_ready, &state, &arms)?;
-    let stats = planner
-        .prime(&perceived.input)
-        .map_err(|e| PipelineError::input("stored guess", e.to_string()))?;
-    if !stats.converged {
-        planner.reset();
+/// Where the planner runs.
+#[derive(Debug)]
+enum PlannerHost {
+    /// In the control loop (the tick waits for the plan).
+    Inline(Box<Planner>),
+    /// On its own thread ([`SystemSettings::background_planning`]).
+    Background(PlannerWorker),
+}
+
+impl PlannerHost {
+    /// Primes the planner with the plan of `setup`'s nominal throw (see
+    /// [`SystemSettings::stored_guess`]) and returns what that cost (ms). A nominal
+    /// plan that does not converge leaves no guess (the first plan is then cold).
+    fn store_nominal_guess(
+        &mut self,
+        perception: &Perception,
+        setup: &ScenarioSetup,
+    ) -> Result<f64> {
+        let start = Instant::now();
+        let nominal = setup.scenario.nominal();
+        let t_ready = perception.settings().min_data_s;
+        let state = perception.predict_state(0.0, &nominal.init.object_state, t_ready)?;
+        let arms: Vec<_> = setup
+            .init
+            .pads
+            .iter()
+            .map(|p| crate::plan::ArmStart {
+                position: p.position,
+                velocity: p.velocity,
+            })
+            .collect();
+        let input = perception.perceive_state(t_ready, &state, &arms)?.input;
+        let primed = match self {
+            Self::Inline(planner) => {
+                let primed = planner.prime(&input);
+                if primed.as_ref().is_ok_and(|s| !s.converged) {
+                    planner.reset();
+                }
+                primed
+            }
+            Self::Background(worker) => worker.prime(input)?,
+        };
+        primed.map_err(|e| PipelineError::input("stored guess", e.to_string()))?;
+        Ok(start.elapsed().as_secs_f64() * 1e3)
     }
-    Ok(start.elapsed().as_secs_f64() * 1e3)
 }
 
 /// Carries the joint commands to the robots and returns the joint positions they
@@ -308,7 +332,7 @@ pub struct CatchingSystem<L: JointLink = DirectLink> {
     variant: PlannerVariant,
     world: World,
     perception: Perception,
-    planner: Planner,
+    planner: PlannerHost,
     controller: DualArmController,
     link: L,
     rng: ChaCha8Rng,
@@ -319,6 +343,8 @@ pub struct CatchingSystem<L: JointLink = DirectLink> {
     next_observation: f64,
     duration: f64,
     in_contact: bool,
+    /// Perception timings of the input the background planner is working on.
+    pending_timings: Option<PerceptionTimings>,
 }
 
 impl std::fmt::Debug for CatchingSystem {
@@ -377,16 +403,21 @@ impl<L: JointLink> CatchingSystem<L> {
             &settings.layout,
             settings.perception,
         )?;
-        let mut planner = Planner::new(settings.planner.clone(), variant)
-            .map_err(|e| PipelineError::input("planner", e.to_string()))?;
+        let mut planner = if settings.background_planning {
+            PlannerHost::Background(PlannerWorker::spawn(settings.planner.clone(), variant)?)
+        } else {
+            PlannerHost::Inline(Box::new(
+                Planner::new(settings.planner.clone(), variant)
+                    .map_err(|e| PipelineError::input("planner", e.to_string()))?,
+            ))
+        };
         let mut timeline = Timeline::default();
         if settings.stored_guess {
             // Only a speed-up: without a guess the first plan is cold.
-            match store_nominal_guess(&mut planner, &perception, setup) {
+            match planner.store_nominal_guess(&perception, setup) {
                 Ok(ms) => timeline.stored_guess_ms = Some(ms),
                 Err(e) => {
                     tracing::warn!(error = %e, "no stored guess: the first plan will be cold");
-                    planner.reset();
                 }
             }
         }
@@ -408,6 +439,7 @@ impl<L: JointLink> CatchingSystem<L> {
             next_observation: 0.0,
             duration,
             in_contact: false,
+            pending_timings: None,
             settings,
         })
     }
@@ -460,6 +492,7 @@ impl<L: JointLink> CatchingSystem<L> {
     /// Estimation, control, link or world errors. A planner error or a solve that did
     /// not converge is not an error: it is recorded and the previous plan kept.
     pub fn step(&mut self) -> Result<ControlTick> {
+        self.collect_background_plan()?;
         let t = self.world.time();
         let dt = self.settings.control.dt_s;
         if t + 1e-9 >= self.next_observation {
@@ -568,6 +601,9 @@ impl<L: JointLink> CatchingSystem<L> {
         if !self.perception.is_ready() || self.in_contact {
             return Ok(());
         }
+        if matches!(&self.planner, PlannerHost::Background(w) if w.is_busy()) {
+            return Ok(());
+        }
         if let Some(plan) = &self.plan {
             let too_close = plan.contact_time - measurement.t < self.settings.replan_cutoff_s;
             if !self.settings.replan || too_close {
@@ -582,14 +618,46 @@ impl<L: JointLink> CatchingSystem<L> {
             })
             .collect();
         let perceived = self.perception.perceive(&starts)?;
-        let start = Instant::now();
-        let result = self.planner.plan(&perceived.input);
-        let mmto_ms = start.elapsed().as_secs_f64() * 1e3;
-        let accepted = match result {
+        match &mut self.planner {
+            PlannerHost::Inline(planner) => {
+                let start = Instant::now();
+                let result = planner.plan(&perceived.input);
+                let done = Finished {
+                    t0: perceived.input.t0,
+                    result,
+                    mmto_ms: start.elapsed().as_secs_f64() * 1e3,
+                };
+                self.accept(done, perceived.timings);
+            }
+            PlannerHost::Background(worker) => {
+                if worker.submit(perceived.input)? {
+                    self.pending_timings = Some(perceived.timings);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Applies a background plan that arrived since the last tick.
+    fn collect_background_plan(&mut self) -> Result<()> {
+        if let PlannerHost::Background(worker) = &mut self.planner {
+            if let Some(done) = worker.poll()? {
+                let timings = self.pending_timings.take().unwrap_or_default();
+                self.accept(done, timings);
+            }
+        }
+        Ok(())
+    }
+
+    /// Records a finished plan and makes it the one to follow when it converged (and,
+    /// for a plan that arrives late from the background, the object is not yet in
+    /// contact: the contact plan is then under way).
+    fn accept(&mut self, done: Finished, timings: PerceptionTimings) {
+        let accepted = match done.result {
             Ok(plan) if plan.stats.converged => Some(plan),
             Ok(plan) => {
                 tracing::debug!(
-                    t = measurement.t,
+                    t = done.t0,
                     iterations = plan.stats.iterations,
                     violation = plan.stats.violation,
                     "plan did not converge: kept the previous one"
@@ -597,14 +665,15 @@ impl<L: JointLink> CatchingSystem<L> {
                 None
             }
             Err(e) => {
-                tracing::debug!(t = measurement.t, error = %e, "planner error: kept the previous plan");
+                tracing::debug!(t = done.t0, error = %e, "planner error: kept the previous plan");
                 None
             }
         };
+        let accepted = accepted.filter(|_| !(self.in_contact && self.plan.is_some()));
         self.timeline.plans.push(PlanEvent {
-            t: perceived.input.t0,
-            perception: perceived.timings,
-            mmto_ms,
+            t: done.t0,
+            perception: timings,
+            mmto_ms: done.mmto_ms,
             warm: accepted.as_ref().is_some_and(|p| p.stats.warm),
             succeeded: accepted.is_some(),
             contact_time: accepted.as_ref().map(|p| p.contact_time),
@@ -615,7 +684,6 @@ impl<L: JointLink> CatchingSystem<L> {
             }
             self.plan = Some(plan);
         }
-        Ok(())
     }
 
     /// Runs to the end and collects the results.
