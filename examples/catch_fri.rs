@@ -9,15 +9,18 @@
 //!
 //! ```text
 //! cargo run --release --example catch_fri -- [--scenario conveyor|swing|tumble|flying]
-//!     [--planner aware|agnostic] [--seed N] [--period-ms P] [--out DIR]
+//!     [--planner aware|agnostic] [--seed N] [--period-ms P] [--no-feedforward] [--out DIR]
 //! ```
 //! Defaults: `swing`, `aware`, seed 1, FRI period 2 ms (= the control period),
 //! `target/figures/catch_fri`. Writes `catch.json` and `commands.json`.
 //!
-//! The world runs on simulated time while the controllers run on wall-clock time: a
-//! tick that takes longer than the FRI period (a re-plan, say) makes the controllers
-//! hold the last command for that long, and the client then drains the queued
-//! messages. The printed counters show how often that happened.
+//! The world runs on simulated time while the controllers run on wall-clock time, so
+//! the planner runs on its own thread (`SystemSettings::background_planning`): a tick
+//! never waits for a plan, and each plan takes effect on the tick it arrives. The FRI
+//! sessions start on the first tick, after the system's stored initial guess. The
+//! commands carry a feed-forward through the controllers' joint-impedance model (see
+//! `Feedforward`; `--no-feedforward` sends the IK's joints as they are). The printed
+//! counters show missed FRI cycles and the limiter's step clamps.
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -29,7 +32,8 @@ use iiwa_driver::fri::client::{
 };
 use iiwa_driver::fri::codec::MonitoringSnapshot;
 use iiwa_driver::fri::proto::SessionState;
-use iiwa_driver::fri::sim::{SimController, SimSettings, SimSummary};
+use iiwa_driver::fri::sim::{RobotModelParams, SimController, SimSettings, SimSummary};
+use iiwa_driver::stiffness::ImpedanceRequest;
 use iiwa_driver::JointVector;
 use impact_catching::pipeline::{
     CatchingSystem, ControlSettings, DualArmController, JointLink, PipelineError, SystemSettings,
@@ -65,11 +69,58 @@ struct FriArm {
 /// start on the first tick, so that what the system does before the run (its stored
 /// initial guess) does not keep the controllers waiting.
 struct FriLink {
+    /// The last two commands before feed-forward (arm 0, arm 1), for its rates.
+    history: Option<[[JointVector; 2]; 2]>,
+    feedforward: Option<Feedforward>,
     start: [JointVector; 2],
     period_ms: u32,
     session_s: f64,
     arms: Option<[FriArm; 2]>,
     timeouts: u64,
+}
+
+/// Inverts the controllers' joint-impedance model, `I q̈ = K (q_cmd − q) − (D + b) q̇`,
+/// so that the joints track the desired `q(t)` instead of lagging it by about
+/// `(D + b)/K` (44 ms at the default 2000 N·m/rad, ζ = 0.7, I = 2 kg·m²):
+/// `q_cmd = q + ((D + b) q̇ + I q̈)/K`, the rates by finite differences of the desired
+/// joints over the control period. The joint-space twin of the pads' impedance
+/// feed-forward `(m ẍ + D ẋ)/K`.
+struct Feedforward {
+    period_s: f64,
+    /// Per joint `(D + b)/K` (s) and `I/K` (s²).
+    velocity_gain: JointVector,
+    acceleration_gain: JointVector,
+}
+
+impl Feedforward {
+    fn new(model: &RobotModelParams, period_s: f64) -> Option<Self> {
+        let ImpedanceRequest::Joint { stiffness, damping } = &model.impedance else {
+            return None;
+        };
+        let velocity_gain = JointVector::from_fn(|i, _| {
+            let d = 2.0 * damping[i] * (stiffness[i] * model.inertia[i]).sqrt();
+            (d + model.viscous_friction[i]) / stiffness[i]
+        });
+        let acceleration_gain = JointVector::from_fn(|i, _| model.inertia[i] / stiffness[i]);
+        Some(Self {
+            period_s,
+            velocity_gain,
+            acceleration_gain,
+        })
+    }
+
+    fn command(
+        &self,
+        q: &JointVector,
+        previous: &JointVector,
+        before: &JointVector,
+    ) -> JointVector {
+        let h = self.period_s;
+        let velocity = (q - previous) / h;
+        let acceleration = (q - 2.0 * previous + before) / (h * h);
+        q + self.velocity_gain.component_mul(&velocity)
+            + self.acceleration_gain.component_mul(&acceleration)
+    }
 }
 
 fn fri_error(reason: impl Into<String>) -> PipelineError {
@@ -148,8 +199,18 @@ impl JointLink for FriLink {
         commands: &[JointVector; 2],
     ) -> Result<[JointVector; 2], PipelineError> {
         let mut timeouts = 0;
+        let sent = match (&self.feedforward, &self.history) {
+            (Some(ff), Some([previous, before])) => {
+                [0, 1].map(|k| ff.command(&commands[k], &previous[k], &before[k]))
+            }
+            _ => *commands,
+        };
+        self.history = Some(match self.history {
+            Some([previous, _]) => [*commands, previous],
+            None => [*commands, *commands],
+        });
         let arms = self.arms()?;
-        for (arm, q) in arms.iter_mut().zip(commands) {
+        for (arm, q) in arms.iter_mut().zip(&sent) {
             arm.relay.command = *q;
             if !arm.answer_active()? {
                 timeouts += 1;
@@ -166,6 +227,7 @@ fn main() -> Result<()> {
     let mut planner = PlannerVariant::Aware;
     let mut seed = 1u64;
     let mut period_ms = 2u32;
+    let mut feedforward = true;
     let mut out = PathBuf::from("target/figures/catch_fri");
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
@@ -181,6 +243,7 @@ fn main() -> Result<()> {
             }
             "--seed" => seed = value()?.parse()?,
             "--period-ms" => period_ms = value()?.parse()?,
+            "--no-feedforward" => feedforward = false,
             "--out" => out = value()?.into(),
             other => bail!("unknown argument {other}"),
         }
@@ -197,6 +260,12 @@ fn main() -> Result<()> {
     let start = DualArmController::new(&layout, ControlSettings::default())?.joints();
     let session_s = setup.duration_s + 30.0;
     let link = FriLink {
+        history: None,
+        feedforward: if feedforward {
+            Feedforward::new(&RobotModelParams::default(), f64::from(period_ms) * 1e-3)
+        } else {
+            None
+        },
         start,
         period_ms,
         session_s,
@@ -220,6 +289,9 @@ fn main() -> Result<()> {
         r.contact_speed_m_s,
         r.final_speed_m_s
     );
+    if let Some(failure) = &run.outcome.failure {
+        println!("  failure: {failure:?}");
+    }
     println!(
         "  first plan {:.2} ms, re-plans {} (median {:.2} ms), max joint-velocity ratio {:.3}",
         r.timing_ms.first_plan_total, r.replans, r.replan_ms_median, r.max_joint_velocity_ratio
