@@ -501,6 +501,8 @@ impl Planner {
             iterations = solution.iterations,
             status = ?solution.status,
             solve_ms = stats.solve_ms,
+            objective = stats.objective,
+            warm = stats.warm,
             t0 = prep.t0,
             contact_time = prep.contact_time,
             normal_speed = ?details.contact_normal_speed,
