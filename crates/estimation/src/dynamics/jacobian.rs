@@ -35,7 +35,7 @@ use crate::state::{block, Covariance, ErrorVector, RigidBodyState};
 
 /// Longest step (s) whose Jacobian is `exp(h A(x_mid))`; longer steps use RK4 on the
 /// variational equation.
-const SHORT_STEP: f64 = 0.01;
+pub(crate) const SHORT_STEP: f64 = 0.01;
 
 /// A 3 x 12 block of rows of an error-state Jacobian.
 type Rows3 = SMatrix<f64, 3, 12>;
@@ -100,6 +100,70 @@ pub(crate) struct SplitJacobian {
     pub ballistic: Option<f64>,
     /// `F_r` on `(dtheta, domega)`.
     pub rotational: Matrix6,
+}
+
+/// The position and velocity rows of the tether projection's Jacobian (3 x 12 each; the
+/// other rows are the identity's).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ProjectionRows {
+    /// Rows of `dp'`.
+    pub position: Rows3,
+    /// Rows of `dv'`.
+    pub velocity: Rows3,
+}
+
+/// The attachment point's geometry at a state.
+struct TetherGeometry {
+    /// World lever `r = R a_b` (m).
+    rw: Vector3<f64>,
+    /// `d = p + r - anchor` (m).
+    d: Vector3<f64>,
+    /// `n = d / |d|`.
+    n: Vector3<f64>,
+    /// Attachment-point velocity `da/dt = v + omega x r` (m/s).
+    a_dot: Vector3<f64>,
+    /// `n . da/dt` (m/s).
+    rate: f64,
+    omega: Vector3<f64>,
+}
+
+impl TetherGeometry {
+    fn new(t: &Tether, s: &RigidBodyState) -> Self {
+        let rw = s.orientation * t.attachment;
+        let d = s.position + rw - t.anchor;
+        let n = d / d.norm().max(1e-12);
+        let a_dot = s.linear_velocity + s.angular_velocity.cross(&rw);
+        Self {
+            rw,
+            d,
+            n,
+            a_dot,
+            rate: n.dot(&a_dot),
+            omega: s.angular_velocity,
+        }
+    }
+
+    /// `C = d(|d| - L, n . da/dt)/dx` in closed form: with `dd = dp + dtheta x r`,
+    /// `dn = (I - n n^T) dd / |d|` and `d(da/dt) = dv + domega x r + omega x (dtheta x r)`,
+    /// `C = [[n, r x n, 0, 0], [g, r x g + r x (n x omega), n, r x n]]` for
+    /// `g = (I - n n^T) da/dt / |d|`.
+    fn constraint_jacobian(&self) -> SMatrix<f64, 2, 12> {
+        let len = self.d.norm().max(1e-12);
+        let n = &self.n;
+        let g = (self.a_dot - n * self.rate) / len;
+        let rxn = self.rw.cross(n);
+        let mut c = SMatrix::<f64, 2, 12>::zeros();
+        let row_theta = self.rw.cross(&g) + self.rw.cross(&n.cross(&self.omega));
+        for i in 0..3 {
+            c[(0, block::POSITION + i)] = n[i];
+            c[(0, block::ORIENTATION + i)] = rxn[i];
+            c[(1, block::POSITION + i)] = g[i];
+            c[(1, block::ORIENTATION + i)] = row_theta[i];
+            c[(1, block::LINEAR_VELOCITY + i)] = n[i];
+            c[(1, block::ANGULAR_VELOCITY + i)] = rxn[i];
+        }
+        c
+    }
 }
 
 /// `[[a, b], [c, d]]` from 3 x 3 blocks.
@@ -273,30 +337,56 @@ impl Dynamics {
     }
 
     /// Jacobian of [`Dynamics::project`] at `s` (identity without a tether).
+    #[cfg(test)]
     pub(crate) fn projection_jacobian(&self, s: &RigidBodyState) -> Covariance {
         let mut out = Covariance::identity();
-        let Environment::Tether(t) = &self.environment else {
-            return out;
-        };
-        let id = Matrix3::identity();
-        let rw = s.orientation * t.attachment;
-        let d = s.position + rw - t.anchor;
-        let len = d.norm();
-        if len < 1e-12 {
-            return out;
+        if let Some(rows) = self.projection_rows(s) {
+            out.fixed_view_mut::<3, 12>(block::POSITION, 0)
+                .copy_from(&rows.position);
+            out.fixed_view_mut::<3, 12>(block::LINEAR_VELOCITY, 0)
+                .copy_from(&rows.velocity);
         }
-        let n = d / len;
-        let a_dot = s.linear_velocity + s.angular_velocity.cross(&rw);
-        let (j_n, j_len, j_a) = self.attachment_rows(t, s);
-        let j_p = rows_at(block::POSITION, &id) + j_n * (t.length - len) - n * j_len;
-        let j_v = rows_at(block::LINEAR_VELOCITY, &id)
-            - j_n * n.dot(&a_dot)
-            - n * (a_dot.transpose() * j_n + n.transpose() * j_a);
-        out.fixed_view_mut::<3, 12>(block::POSITION, 0)
-            .copy_from(&j_p);
-        out.fixed_view_mut::<3, 12>(block::LINEAR_VELOCITY, 0)
-            .copy_from(&j_v);
         out
+    }
+
+    /// The rows of [`Dynamics::projection_jacobian`] that differ from the identity's
+    /// (position and velocity); `None` without a tether or with the attachment point on the
+    /// anchor. With `d = p + r - anchor`, `n = d / |d|`, `beta = (L - |d|) / |d|`,
+    /// `Pi = beta I - (1 + beta) n n^T`, `dd = dp + dtheta x r`, `s = n . da/dt` and `C_1` the
+    /// velocity row of [`Dynamics::constraint_jacobian`]:
+    /// `dp' = dp + Pi dd`, `dv' = dv - s (I - n n^T) dd / |d| - n C_1 dx`.
+    pub(crate) fn projection_rows(&self, s: &RigidBodyState) -> Option<ProjectionRows> {
+        let Environment::Tether(t) = &self.environment else {
+            return None;
+        };
+        let geometry = TetherGeometry::new(t, s);
+        let len = geometry.d.norm();
+        if len < 1e-12 {
+            return None;
+        }
+        let c = geometry.constraint_jacobian();
+        let n = geometry.n;
+        let nn = n * n.transpose();
+        let beta = (t.length - len) / len;
+        let pi = Matrix3::identity() * beta - nn * (1.0 + beta);
+        // dd/dtheta = -[r]x.
+        let minus_rx = -geometry.rw.cross_matrix();
+        let mut position = Rows3::zeros();
+        position
+            .fixed_view_mut::<3, 3>(0, block::POSITION)
+            .copy_from(&(Matrix3::identity() + pi));
+        position
+            .fixed_view_mut::<3, 3>(0, block::ORIENTATION)
+            .copy_from(&(pi * minus_rx));
+        let tangential = (Matrix3::identity() - nn) * (-geometry.rate / len);
+        let mut velocity = -(n * c.row(1));
+        let mut vp = velocity.fixed_view_mut::<3, 3>(0, block::POSITION);
+        vp += tangential;
+        let mut vt = velocity.fixed_view_mut::<3, 3>(0, block::ORIENTATION);
+        vt += tangential * minus_rx;
+        let mut vv = velocity.fixed_view_mut::<3, 3>(0, block::LINEAR_VELOCITY);
+        vv += Matrix3::identity();
+        Some(ProjectionRows { position, velocity })
     }
 
     /// Jacobian of [`Dynamics::constraint_residual`] at `s` (`None` without a tether).
@@ -304,36 +394,7 @@ impl Dynamics {
         let Environment::Tether(t) = &self.environment else {
             return None;
         };
-        let rw = s.orientation * t.attachment;
-        let d = s.position + rw - t.anchor;
-        let len = d.norm().max(1e-12);
-        let n = d / len;
-        let a_dot = s.linear_velocity + s.angular_velocity.cross(&rw);
-        let (j_n, j_len, j_a) = self.attachment_rows(t, s);
-        let mut out = SMatrix::<f64, 2, 12>::zeros();
-        out.fixed_view_mut::<1, 12>(0, 0).copy_from(&j_len);
-        out.fixed_view_mut::<1, 12>(1, 0)
-            .copy_from(&(a_dot.transpose() * j_n + n.transpose() * j_a));
-        Some(out)
-    }
-
-    /// Jacobians of the tether direction `n`, length `|d|` and attachment-point velocity.
-    fn attachment_rows(&self, t: &Tether, s: &RigidBodyState) -> (Rows3, Row, Rows3) {
-        let id = Matrix3::identity();
-        let rw = s.orientation * t.attachment;
-        let d = s.position + rw - t.anchor;
-        let len = d.norm().max(1e-12);
-        let n = d / len;
-        let minus_rw = -rw.cross_matrix();
-        let j_d = rows_at(block::POSITION, &id) + rows_at(block::ORIENTATION, &minus_rw);
-        let j_n = (id - n * n.transpose()) / len * j_d;
-        let j_len = n.transpose() * j_d;
-        let j_a = rows_at(
-            block::ORIENTATION,
-            &(s.angular_velocity.cross_matrix() * minus_rw),
-        ) + rows_at(block::LINEAR_VELOCITY, &id)
-            + rows_at(block::ANGULAR_VELOCITY, &minus_rw);
-        (j_n, j_len, j_a)
+        Some(TetherGeometry::new(t, s).constraint_jacobian())
     }
 
     /// The state after `dt` (as [`Dynamics::flow`]) and the error-state Jacobian of that
@@ -455,13 +516,14 @@ impl Dynamics {
             }
             Environment::Tether(_) => {
                 let (raw, f) = self.smooth_step_with_jacobian(s, h);
-                let jp = self.projection_jacobian(&raw);
                 // The projection changes only the position and velocity rows (its attitude
-                // rows are the identity's), so only those rows of jp f differ from f.
+                // rows are the identity's), so only those rows of J_p f differ from f.
                 let mut jf = f;
-                for row in [block::POSITION, block::LINEAR_VELOCITY] {
-                    let rows: Rows3 = jp.fixed_rows::<3>(row) * f;
-                    jf.fixed_rows_mut::<3>(row).copy_from(&rows);
+                if let Some(rows) = self.projection_rows(&raw) {
+                    jf.fixed_rows_mut::<3>(block::POSITION)
+                        .copy_from(&(rows.position * f));
+                    jf.fixed_rows_mut::<3>(block::LINEAR_VELOCITY)
+                        .copy_from(&(rows.velocity * f));
                 }
                 (self.project(&raw), jf)
             }
@@ -472,7 +534,7 @@ impl Dynamics {
     /// One RK4 step of the smooth model (no projection) and its Jacobian: `exp(h A)` at the
     /// midpoint for short steps (`h <= SHORT_STEP`, the EKF's measurement period), RK4 on the
     /// variational equation with the stage states for longer ones (local error `O(h^5)`).
-    fn smooth_step_with_jacobian(
+    pub(crate) fn smooth_step_with_jacobian(
         &self,
         s: &RigidBodyState,
         h: f64,

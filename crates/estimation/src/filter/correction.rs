@@ -67,10 +67,23 @@ impl<const N: usize, const M: usize> Innovation<N, M> {
             row.copy_from_slice(col);
         }
         let mut s = [[0.0; M]; M];
-        for (i, (s_row, hp_row)) in s.iter_mut().zip(&hp).enumerate() {
+        for (s_row, hp_row) in s.iter_mut().zip(&hp) {
             for (x, h) in s_row.iter_mut().zip(hp_row) {
                 *x = *h;
             }
+        }
+        Self::from_rows(hp, s, r, variances)
+    }
+
+    /// The innovation of a general measurement matrix `H` (M x N), given `H P` (`hp`, rows)
+    /// and `H P H^T` (`s`, lower triangle read), for the same residual and variances.
+    pub(super) fn from_rows(
+        hp: [[f64; N]; M],
+        mut s: [[f64; M]; M],
+        r: &[f64; M],
+        variances: &[f64; M],
+    ) -> Option<Self> {
+        for (i, s_row) in s.iter_mut().enumerate() {
             s_row[i] += variances[i];
         }
         let (l, inv_diag) = cholesky(&s)?;

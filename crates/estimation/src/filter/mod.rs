@@ -24,8 +24,8 @@
 mod correction;
 mod init;
 pub mod settings;
+mod tether;
 
-use nalgebra::SMatrix;
 use serde::{Deserialize, Serialize};
 
 use crate::body::BodyModel;
@@ -243,8 +243,14 @@ impl Ekf {
             self.last_t = Some(pose.t);
             return Ok(UpdateOutcome::Initialised);
         };
-        let mut work = self.propagate(est, pose.t);
-        let (accepted, d2) = self.fuse(&mut work, &pose)?;
+        let (work, accepted, d2) = match self.dynamics.environment() {
+            Environment::Tether(_) => self.update_on_tether(est, &pose)?,
+            _ => {
+                let mut work = self.propagate(est, pose.t);
+                let (accepted, d2) = self.fuse(&mut work, &pose)?;
+                (work, accepted, d2)
+            }
+        };
         self.last_t = Some(pose.t);
         match accepted {
             true => {
@@ -321,15 +327,16 @@ impl Ekf {
     ) -> Result<(RigidBodyState, Estimate)> {
         let t1 = samples.first().map_or(0.0, |s| s.t);
         let (state, covariance) = init::model_fit(&self.dynamics, &self.settings, samples, guess)?;
-        let start = Estimate {
+        let mut start = Estimate {
             t: t1,
             state,
             covariance,
         };
+        // The tether: condition the fit's covariance on the constraint once; propagation
+        // keeps it there.
+        self.apply_constraints(&mut start);
         let t_last = samples.last().map_or(t1, |s| s.t);
-        let mut est = self.propagate(&start, t_last);
-        self.apply_constraints(&mut est);
-        Ok((state, est))
+        Ok((state, self.propagate(&start, t_last)))
     }
 
     /// Inside the batch window: adds `pose` to the window and refits the model to all of
@@ -364,6 +371,9 @@ impl Ekf {
         let dt = t - est.t;
         if dt <= 0.0 {
             return *est;
+        }
+        if let Some(tethered) = self.propagate_on_tether(est, t) {
+            return tethered;
         }
         let split = if is_split(&est.covariance) {
             self.dynamics.flow_with_split_jacobian(&est.state, dt)
@@ -424,11 +434,11 @@ impl Ekf {
     /// covariance is block diagonal and the update splits exactly into a position update
     /// of `(p, v)` and an attitude update of `(theta, omega)`.
     fn fuse(&self, est: &mut Estimate, pose: &ValidPose) -> Result<(bool, f64)> {
-        let dp = pose.position - est.state.position;
-        let dtheta = rotation_vector(&(pose.orientation * est.state.orientation.inverse()));
-        let (vp, vr) = (
-            self.settings.position_noise.powi(2),
-            self.settings.orientation_noise.powi(2),
+        let (r, variances) = self.pose_residual(&est.state, pose);
+        let [vp, _, _, vr, _, _] = variances;
+        let (dp, dtheta) = (
+            nalgebra::Vector3::new(r[0], r[1], r[2]),
+            nalgebra::Vector3::new(r[3], r[4], r[5]),
         );
         let failure = || EstimationError::NumericalFailure {
             step: "innovation covariance factorisation".to_owned(),
@@ -454,8 +464,6 @@ impl Ekf {
             }
             d2
         } else {
-            let r = [dp.x, dp.y, dp.z, dtheta.x, dtheta.y, dtheta.z];
-            let variances = [vp, vp, vp, vr, vr, vr];
             let innovation =
                 Innovation::<12, 6>::new(&est.covariance, &r, &variances).ok_or_else(failure)?;
             if innovation.d2 > self.settings.gate_threshold {
@@ -466,7 +474,6 @@ impl Ekf {
         };
         est.t = pose.t;
         est.state = est.state.retract(&dx);
-        self.apply_constraints(est);
         if !est.state.is_finite() {
             return Err(EstimationError::NumericalFailure {
                 step: "state update".to_owned(),
@@ -475,7 +482,26 @@ impl Ekf {
         Ok((true, d2))
     }
 
-    /// Tether pseudo-measurements and exact projection; identity otherwise.
+    /// Pose residual `(p_m - p, log(q_m q^-1))` (the sign of `q_m` is irrelevant) and the
+    /// measurement variances.
+    fn pose_residual(&self, state: &RigidBodyState, pose: &ValidPose) -> ([f64; 6], [f64; 6]) {
+        let dp = pose.position - state.position;
+        let dtheta = rotation_vector(&(pose.orientation * state.orientation.inverse()));
+        let (vp, vr) = (
+            self.settings.position_noise.powi(2),
+            self.settings.orientation_noise.powi(2),
+        );
+        (
+            [dp.x, dp.y, dp.z, dtheta.x, dtheta.y, dtheta.z],
+            [vp, vp, vp, vr, vr, vr],
+        )
+    }
+
+    /// The tether: conditions the estimate on its constraint `c(x) = 0` (a measurement
+    /// without noise: the state corrected by `-K c(x)` and projected, `P - K C P`); the
+    /// filter then keeps the covariance on the constraint's tangent space. Identity
+    /// without a tether; only the projection when `C P C^T` is singular (the covariance
+    /// already on the constraint).
     fn apply_constraints(&self, est: &mut Estimate) {
         let Some(c0) = self.dynamics.constraint_residual(&est.state) else {
             return;
@@ -483,12 +509,12 @@ impl Ekf {
         let Some(c) = self.dynamics.constraint_jacobian(&est.state) else {
             return;
         };
-        let rc = self.settings.constraint_noise.powi(2);
-        // Square-root form, as the pose update: S = C P C^T + R = L L^T, W^T = L^-1 C P,
+        // Square-root form, as the pose update: C P C^T = L L^T, W^T = L^-1 C P,
         // K r = W L^-1 r, P - K C P = P - W W^T (a rank-2 downdate, exactly symmetric).
         let cp = c * est.covariance;
-        let s = cp * c.transpose() + SMatrix::<f64, 2, 2>::identity() * rc;
+        let s = cp * c.transpose();
         let Some(chol) = s.cholesky() else {
+            est.state = self.dynamics.project(&est.state);
             return;
         };
         let l = chol.l();
@@ -557,6 +583,9 @@ mod tests {
     /// One EKF update written the straightforward way: dense 12 x 12 products throughout,
     /// `F = I + hA + (hA)^2 / 2` at the step's midpoint (times the tether's projection
     /// Jacobian), `P = F P F^T + Q`, the textbook gain `K = P H^T S^-1` and the Joseph form.
+    /// The tether: the prediction conditioned on the constraint `C(x) dx = 0` (a noiseless
+    /// measurement, `P - P C^T (C P C^T)^-1 C P`), and after the pose update the state
+    /// projected and the covariance carried to the tangent space there (below).
     fn reference_update(ekf: &Ekf, est: &Estimate, pose: &ValidPose) -> Estimate {
         let d = &ekf.dynamics;
         let dt = pose.t - est.t;
@@ -569,6 +598,10 @@ mod tests {
         let mut p = f * est.covariance * f.transpose();
         ekf.add_process_noise(&mut p, dt);
         let x = d.flow(&est.state, dt);
+        if let Some(c) = d.constraint_jacobian(&x) {
+            let s = c * p * c.transpose();
+            p -= p * c.transpose() * s.try_inverse().unwrap_or_else(SMatrix::zeros) * c * p;
+        }
         let mut hm = SMatrix::<f64, 6, 12>::zeros();
         for i in 0..6 {
             hm[(i, i)] = 1.0;
@@ -594,18 +627,24 @@ mod tests {
             state: x.retract(&(k * r)),
             covariance: ikh * p * ikh.transpose() + k * rm * k.transpose(),
         };
-        // Tether: the pseudo-measurements c(x) = 0 by the Joseph form, then the projection.
-        if let (Some(c0), Some(c)) = (
-            d.constraint_residual(&out.state),
-            d.constraint_jacobian(&out.state),
-        ) {
-            let rc = SMatrix::<f64, 2, 2>::identity() * ekf.settings.constraint_noise.powi(2);
-            let p = out.covariance;
-            let s = c * p * c.transpose() + rc;
-            let k = p * c.transpose() * s.try_inverse().unwrap_or_else(SMatrix::zeros);
-            let ikc = Covariance::identity() - k * c;
-            out.state = d.project(&out.state.retract(&(k * -c0)));
-            out.covariance = ikc * p * ikc.transpose() + k * rc * k.transpose();
+        // The tether: the state projected onto the constraint, the covariance carried to
+        // its tangent space there by the oblique projection that keeps all error
+        // coordinates but `dp_k`, `dv_k` (k: the axis of the largest tether component
+        // before the update), `Pi = I - E (C E)^-1 C` with `E` selecting those two.
+        if let Some(c_prior) = d.constraint_jacobian(&x) {
+            let k = (0..3)
+                .max_by(|&a, &b| c_prior[(0, a)].abs().total_cmp(&c_prior[(0, b)].abs()))
+                .unwrap_or(2);
+            out.state = d.project(&out.state);
+            let c = d
+                .constraint_jacobian(&out.state)
+                .unwrap_or_else(SMatrix::zeros);
+            let mut e = SMatrix::<f64, 12, 2>::zeros();
+            e[(k, 0)] = 1.0;
+            e[(6 + k, 1)] = 1.0;
+            let ce_inv = (c * e).try_inverse().unwrap_or_else(SMatrix::zeros);
+            let pi = Covariance::identity() - e * ce_inv * c;
+            out.covariance = pi * out.covariance * pi.transpose();
         }
         out
     }
@@ -658,6 +697,11 @@ mod tests {
             let dp = (got.covariance - expected.covariance).abs().max();
             let scale = expected.covariance.abs().max();
             assert!(dx <= 1e-9, "state differs by {dx:e}");
+            // The tether: the covariance lies on the constraint's tangent space.
+            if let Some(c) = ekf.dynamics.constraint_jacobian(&got.state) {
+                let off = (c * got.covariance).abs().max();
+                assert!(off <= 1e-9 * scale, "C P = {off:e}");
+            }
             assert!(
                 dp <= 1e-9 * scale,
                 "covariance differs by {dp:e} (scale {scale:e})"

@@ -1,0 +1,448 @@
+//! The tether-aware filter step on the constraint's 10-dimensional tangent space.
+//!
+//! A taut tether imposes `c(x) = (|a - anchor| - L, n . da/dt) = 0`, so the error state of a
+//! state on the constraint lies in the tangent space `C dx = 0` (`C = dc/dx`, 2 x 12): ten
+//! degrees of freedom, not twelve. The filter carries the covariance there exactly (a
+//! perfect constraint, no pseudo-measurement noise):
+//!
+//! * Coordinates: with `k` the axis along which the tether direction `n` is largest
+//!   (`|n_k| >= 1/sqrt(3)`), the errors `dp_k` and `dv_k` are eliminated: `dx = T delta`,
+//!   `delta` the other ten error coordinates and the two eliminated ones
+//!   `(dp_k, dv_k) = -C_d^-1 C_kept delta` (`C_d`, the 2 x 2 block of `C` on them, is
+//!   `[[n_k, 0], [., n_k]]`, so `det C_d = n_k^2 >= 1/3`). The covariance is
+//!   `P = T Sigma T^T`; `Sigma` is simply the kept 10 x 10 block of `P`.
+//! * Propagation: the flow Jacobian `F` (including the projection's Jacobian) maps the
+//!   tangent space at `x` into the one at `x'` (`C(x') F = 0`, because the projection lands
+//!   on the constraint), so `F P F^T = T' F_r Sigma F_r^T T'^T` with `F_r = S F T` (`S` picks
+//!   the kept rows): a 10 x 10 congruence. The white process noise `Q` does not respect the
+//!   constraint; it is conditioned on `C(x') dx = 0`:
+//!   `Q_c = Q - Q C^T (C Q C^T)^-1 C Q`, which together equals conditioning
+//!   `F P F^T + Q` on the constraint.
+//! * Pose update on `Sigma` with `H_r = H T` (five unit rows and the row of `dp_k`).
+//! * The corrected state is projected onto the constraint; the covariance follows the
+//!   projection's Jacobian `J_p` at the corrected point, `P <- J_p P J_p^T`, again on the
+//!   10 x 10 block (`J_r = S J_p T`, six unit rows).
+//!
+//! Every step equals the dense 12 x 12 computation (conditioning with zero noise, Joseph
+//! form) up to round-off (`filter::tests`). The model is a rigid rod (bilateral): a slack
+//! rope is not modelled (see the crate's limitations); a body whose rope goes slack
+//! produces large innovations, which the gate rejects, and after `max_consecutive_outliers`
+//! the filter re-initialises from the rejected samples.
+
+use nalgebra::SMatrix;
+
+use super::correction::Innovation;
+use super::{Ekf, Estimate};
+use crate::dynamics::{ProjectionRows, SHORT_STEP};
+use crate::error::{EstimationError, Result};
+use crate::measurement::ValidPose;
+use crate::sparse::{congruence_dense, Square};
+use crate::state::{block, Covariance, ErrorVector, RigidBodyState};
+
+/// Dimension of the constraint's tangent space.
+pub(super) const NT: usize = 10;
+
+/// A covariance on the tangent coordinates `delta`.
+pub(super) type Tangent = Square<NT>;
+
+/// Jacobian of the tether's constraint residuals (2 x 12).
+type ConstraintJacobian = SMatrix<f64, 2, 12>;
+
+/// A map from the tangent coordinates into the error space (12 x 10).
+type Basis = SMatrix<f64, 12, NT>;
+
+/// The tangent space of the constraint at a state, in eliminated coordinates.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct TangentBasis {
+    axis: usize,
+    kept: [usize; NT],
+    /// Row `j` of `T` for the eliminated coordinate `dropped()[j]`.
+    eliminated: [[f64; NT]; 2],
+}
+
+impl TangentBasis {
+    /// The axis along which the tether direction (first three entries of `C`'s length row)
+    /// is largest.
+    pub(super) fn axis_of(c: &ConstraintJacobian) -> usize {
+        (0..3)
+            .max_by(|&a, &b| c[(0, a)].abs().total_cmp(&c[(0, b)].abs()))
+            .unwrap_or(2)
+    }
+
+    /// The basis eliminating `dp_axis` and `dv_axis`; `None` when they cannot be solved
+    /// for (never for a finite state on a tether of positive length).
+    pub(super) fn new(c: &ConstraintJacobian, axis: usize) -> Option<Self> {
+        let dropped = [block::POSITION + axis, block::LINEAR_VELOCITY + axis];
+        let mut kept = [0; NT];
+        for (slot, i) in kept
+            .iter_mut()
+            .zip((0..12).filter(|i| !dropped.contains(i)))
+        {
+            *slot = i;
+        }
+        let (a, b) = (c[(0, dropped[0])], c[(0, dropped[1])]);
+        let (d, e) = (c[(1, dropped[0])], c[(1, dropped[1])]);
+        let det = a * e - b * d;
+        if !(det.abs() > 1e-6 && det.is_finite()) {
+            return None;
+        }
+        let inv = 1.0 / det;
+        let mut eliminated = [[0.0; NT]; 2];
+        for (col, &i) in kept.iter().enumerate() {
+            let (u0, u1) = (c[(0, i)], c[(1, i)]);
+            eliminated[0][col] = -(e * u0 - b * u1) * inv;
+            eliminated[1][col] = -(a * u1 - d * u0) * inv;
+        }
+        eliminated
+            .iter()
+            .flatten()
+            .all(|x| x.is_finite())
+            .then_some(Self {
+                axis,
+                kept,
+                eliminated,
+            })
+    }
+
+    /// The eliminated axis.
+    pub(super) fn axis(&self) -> usize {
+        self.axis
+    }
+
+    fn dropped(&self) -> [usize; 2] {
+        [
+            block::POSITION + self.axis,
+            block::LINEAR_VELOCITY + self.axis,
+        ]
+    }
+
+    /// `Sigma = S P S^T`, the kept block of `p` (the covariance of `delta` when `p` lies on
+    /// this tangent space).
+    pub(super) fn gather(&self, p: &Covariance) -> Tangent {
+        Tangent::from_fn(|i, j| p[(self.kept[i], self.kept[j])])
+    }
+
+    /// `P = T Sigma T^T` (exactly symmetric for a symmetric `sigma`).
+    pub(super) fn expand(&self, sigma: &Tangent) -> Covariance {
+        let mut p = Covariance::zeros();
+        for (j, &cj) in self.kept.iter().enumerate() {
+            for (i, &ci) in self.kept.iter().enumerate() {
+                p[(ci, cj)] = sigma[(i, j)];
+            }
+        }
+        let dropped = self.dropped();
+        // u_r = Sigma m_r: the cross-covariances of the eliminated coordinates.
+        let mut u = [[0.0; NT]; 2];
+        for (u_r, m_r) in u.iter_mut().zip(&self.eliminated) {
+            for (j, &m) in m_r.iter().enumerate() {
+                for (acc, s) in u_r.iter_mut().zip(sigma.column(j).iter()) {
+                    *acc += s * m;
+                }
+            }
+        }
+        for (r, &dr) in dropped.iter().enumerate() {
+            for (i, &ci) in self.kept.iter().enumerate() {
+                p[(dr, ci)] = u[r][i];
+                p[(ci, dr)] = u[r][i];
+            }
+        }
+        let dot =
+            |a: &[f64; NT], b: &[f64; NT]| -> f64 { a.iter().zip(b).map(|(x, y)| x * y).sum() };
+        let (m0, m1) = (&self.eliminated[0], &self.eliminated[1]);
+        p[(dropped[0], dropped[0])] = dot(m0, &u[0]);
+        p[(dropped[1], dropped[1])] = dot(m1, &u[1]);
+        let cross = dot(m0, &u[1]);
+        p[(dropped[0], dropped[1])] = cross;
+        p[(dropped[1], dropped[0])] = cross;
+        p
+    }
+
+    /// `M T` for a 12 x 12 `m` (three column operations per column of `T`).
+    fn right(&self, m: &Covariance) -> Basis {
+        let [d0, d1] = self.dropped();
+        let mut out = Basis::zeros();
+        for (b, &i) in self.kept.iter().enumerate() {
+            let (m0, m1) = (self.eliminated[0][b], self.eliminated[1][b]);
+            for r in 0..12 {
+                out[(r, b)] = m[(r, i)] + m[(r, d0)] * m0 + m[(r, d1)] * m1;
+            }
+        }
+        out
+    }
+
+    /// `S J_p G`: the kept rows of the tether projection `J_p` (identity but for the
+    /// position and velocity rows `rows`) applied to `g` (12 x 10, a map into the error
+    /// space), for a basis eliminating the same axis as this one.
+    fn kept_rows(&self, g: &Basis, rows: Option<&ProjectionRows>) -> Tangent {
+        let moved = rows.map(|r| (r.position.transpose(), r.velocity.transpose()));
+        let mut out = Tangent::zeros();
+        for (a, &i) in self.kept.iter().enumerate() {
+            let j_row = match (&moved, i) {
+                (Some((p, _)), 0..=2) => Some(p.column(i - block::POSITION)),
+                (Some((_, v)), 6..=8) => Some(v.column(i - block::LINEAR_VELOCITY)),
+                _ => None,
+            };
+            for b in 0..NT {
+                let col = g.column(b);
+                out[(a, b)] = match &j_row {
+                    Some(j) => j.dot(&col),
+                    None => col[i],
+                };
+            }
+        }
+        out
+    }
+
+    /// `S M T` for a 12 x 12 map `m` from this tangent space into one eliminating the same
+    /// axis (the flow Jacobian over several steps).
+    pub(super) fn reduce(&self, m: &Covariance) -> Tangent {
+        self.kept_rows(&self.right(m), None)
+    }
+
+    /// `T delta`.
+    pub(super) fn tangent(&self, delta: &[f64; NT]) -> ErrorVector {
+        let mut dx = ErrorVector::zeros();
+        for (&i, d) in self.kept.iter().zip(delta) {
+            dx[i] = *d;
+        }
+        for (&i, m) in self.dropped().iter().zip(&self.eliminated) {
+            dx[i] = m.iter().zip(delta).map(|(a, b)| a * b).sum();
+        }
+        dx
+    }
+
+    /// `S Q_c S^T`: the process noise conditioned on `C dx = 0` (`c` at the predicted
+    /// state), on the kept coordinates; `None` if `C Q C^T` is singular. `Q` is given by its
+    /// diagonal `q.diagonal` and the entries `q.coupling[a] = Q[a, partner(a)]` with
+    /// `partner(a) = (a + 6) % 12` (position with velocity, attitude with angular velocity:
+    /// the white-acceleration noise couples nothing else). The eliminated pair
+    /// `(dp_k, dv_k)` is a pair of partners, so every kept coordinate's partner is kept.
+    pub(super) fn conditioned_noise(
+        &self,
+        q: &ProcessNoise,
+        c: &ConstraintJacobian,
+    ) -> Option<Tangent> {
+        let mut qc = [[0.0; 2]; 12];
+        for (a, row) in qc.iter_mut().enumerate() {
+            let partner = (a + 6) % 12;
+            for (r, x) in row.iter_mut().enumerate() {
+                *x = q.diagonal[a] * c[(r, a)] + q.coupling[a] * c[(r, partner)];
+            }
+        }
+        let mut g = nalgebra::Matrix2::zeros();
+        for (a, row) in qc.iter().enumerate() {
+            for r in 0..2 {
+                for s in 0..2 {
+                    g[(r, s)] += c[(r, a)] * row[s];
+                }
+            }
+        }
+        let g_inv = g.try_inverse()?;
+        // v_i = G^-1 u_i for the kept rows u_i of Q C^T.
+        let mut out = Tangent::zeros();
+        for (j, &cj) in self.kept.iter().enumerate() {
+            let u = nalgebra::Vector2::new(qc[cj][0], qc[cj][1]);
+            let v = g_inv * u;
+            for (i, &ci) in self.kept.iter().enumerate() {
+                out[(i, j)] = -(qc[ci][0] * v[0] + qc[ci][1] * v[1]);
+            }
+        }
+        crate::sparse::symmetrise(&mut out);
+        for (i, &ci) in self.kept.iter().enumerate() {
+            out[(i, i)] += q.diagonal[ci];
+            let partner = (ci + 6) % 12;
+            if let Some(j) = self.kept.iter().position(|&k| k == partner) {
+                out[(i, j)] += q.coupling[ci];
+            }
+        }
+        Some(out)
+    }
+
+    /// The pose innovation on `sigma`: `H_r = H T`, whose rows are unit rows of the kept
+    /// position and attitude coordinates and, for the eliminated position axis, the row of
+    /// `T` giving `dp_axis`.
+    pub(super) fn pose_innovation(
+        &self,
+        sigma: &Tangent,
+        r: &[f64; 6],
+        variances: &[f64; 6],
+    ) -> Option<Innovation<NT, 6>> {
+        // Measured coordinate a (0..6) is kept coordinate `a` below the axis, `a - 1` above.
+        let unit = |a: usize| (a != self.axis).then(|| if a < self.axis { a } else { a - 1 });
+        let m0 = &self.eliminated[0];
+        let mut hp = [[0.0; NT]; 6];
+        for (a, row) in hp.iter_mut().enumerate() {
+            match unit(a) {
+                Some(i) => row.copy_from_slice(sigma.column(i).as_slice()),
+                None => {
+                    for (j, &m) in m0.iter().enumerate() {
+                        for (acc, s) in row.iter_mut().zip(sigma.column(j).iter()) {
+                            *acc += s * m;
+                        }
+                    }
+                }
+            }
+        }
+        let mut s = [[0.0; 6]; 6];
+        for (a, s_row) in s.iter_mut().enumerate() {
+            for (b, x) in s_row.iter_mut().enumerate().take(a + 1) {
+                *x = match unit(b) {
+                    Some(i) => hp[a][i],
+                    None => hp[a].iter().zip(m0).map(|(h, m)| h * m).sum(),
+                };
+            }
+        }
+        Innovation::from_rows(hp, s, r, variances)
+    }
+}
+
+/// The white-acceleration process noise `Q(dt)` by its non-zero entries.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct ProcessNoise {
+    /// `Q[a, a]`.
+    pub diagonal: [f64; 12],
+    /// `Q[a, (a + 6) % 12]`.
+    pub coupling: [f64; 12],
+}
+
+impl Ekf {
+    /// The process noise over `dt` (see [`Ekf::add_process_noise`]).
+    fn process_noise(&self, dt: f64) -> ProcessNoise {
+        let mut q = Covariance::zeros();
+        self.add_process_noise(&mut q, dt);
+        ProcessNoise {
+            diagonal: std::array::from_fn(|a| q[(a, a)]),
+            coupling: std::array::from_fn(|a| q[(a, (a + 6) % 12)]),
+        }
+    }
+
+    /// The prediction on the tangent space: the state at `t`, the basis there and the
+    /// covariance of its tangent coordinates. `None` without a tether or when a basis
+    /// cannot be formed.
+    fn predict_on_tether(
+        &self,
+        est: &Estimate,
+        t: f64,
+    ) -> Option<(RigidBodyState, TangentBasis, Tangent)> {
+        let dt = t - est.t;
+        let c = self.dynamics.constraint_jacobian(&est.state)?;
+        let basis = TangentBasis::new(&c, TangentBasis::axis_of(&c))?;
+        let (n, h) = self.dynamics.steps(dt);
+        let (state, flow) = if n == 1 && h <= SHORT_STEP {
+            // One step: S J_p Phi T without forming J_p Phi.
+            let (raw, phi) = self.dynamics.smooth_step_with_jacobian(&est.state, h);
+            let rows = self.dynamics.projection_rows(&raw);
+            let flow = basis.kept_rows(&basis.right(&phi), rows.as_ref());
+            (self.dynamics.project(&raw), flow)
+        } else {
+            let (state, f) = self.dynamics.flow_with_jacobian(&est.state, dt);
+            (state, basis.reduce(&f))
+        };
+        let c_next = self.dynamics.constraint_jacobian(&state)?;
+        let next = TangentBasis::new(&c_next, basis.axis())?;
+        let mut sigma = congruence_dense(&flow, &basis.gather(&est.covariance));
+        sigma += next.conditioned_noise(&self.process_noise(dt), &c_next)?;
+        Some((state, next, sigma))
+    }
+
+    /// The tether's propagation on the tangent space (see the module documentation);
+    /// `None` without a tether or when a basis cannot be formed (then the caller
+    /// propagates the full covariance).
+    pub(super) fn propagate_on_tether(&self, est: &Estimate, t: f64) -> Option<Estimate> {
+        let (state, basis, sigma) = self.predict_on_tether(est, t)?;
+        Some(Estimate {
+            t,
+            state,
+            covariance: basis.expand(&sigma),
+        })
+    }
+
+    /// One tether update: prediction to the pose's time, gated pose update on the tangent
+    /// space, projection of state and covariance. Returns the new estimate, whether the
+    /// pose was fused and its squared Mahalanobis distance (the prediction alone when it
+    /// was gated out).
+    ///
+    /// # Errors
+    /// [`EstimationError::NumericalFailure`] when no basis can be formed (a non-finite
+    /// state) or the innovation covariance is not positive definite.
+    pub(super) fn update_on_tether(
+        &self,
+        est: &Estimate,
+        pose: &ValidPose,
+    ) -> Result<(Estimate, bool, f64)> {
+        let failure = |step: &str| EstimationError::NumericalFailure {
+            step: step.to_owned(),
+        };
+        let (predicted, basis, mut sigma) = self
+            .predict_on_tether(est, pose.t)
+            .ok_or_else(|| failure("tether tangent space"))?;
+        let (r, variances) = self.pose_residual(&predicted, pose);
+        let innovation = basis
+            .pose_innovation(&sigma, &r, &variances)
+            .ok_or_else(|| failure("innovation covariance factorisation"))?;
+        if innovation.d2 > self.settings.gate_threshold {
+            let prediction = Estimate {
+                t: pose.t,
+                state: predicted,
+                covariance: basis.expand(&sigma),
+            };
+            return Ok((prediction, false, innovation.d2));
+        }
+        let delta = innovation.apply(&mut sigma);
+        let corrected = predicted.retract(&basis.tangent(&delta));
+        let state = self.dynamics.project(&corrected);
+        let next = self
+            .dynamics
+            .constraint_jacobian(&state)
+            .and_then(|c| TangentBasis::new(&c, basis.axis()))
+            .ok_or_else(|| failure("tether tangent space"))?;
+        if !state.is_finite() {
+            return Err(failure("state update"));
+        }
+        let updated = Estimate {
+            t: pose.t,
+            state,
+            covariance: next.expand(&sigma),
+        };
+        Ok((updated, true, innovation.d2))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn basis_spans_the_null_space_of_the_constraint() {
+        let c = ConstraintJacobian::from_fn(|i, j| {
+            ((i * 7 + j * 3) % 5) as f64 * 0.1 - 0.2
+                + if j == 2 { 0.9 } else { 0.0 }
+                + if i == 1 && j == 8 { 0.9 } else { 0.0 }
+        });
+        let axis = TangentBasis::axis_of(&c);
+        assert_eq!(axis, 2);
+        let Some(basis) = TangentBasis::new(&c, axis) else {
+            panic!("no basis");
+        };
+        for k in 0..NT {
+            let mut delta = [0.0; NT];
+            delta[k] = 1.0;
+            let dx = basis.tangent(&delta);
+            assert!((c * dx).norm() < 1e-14, "column {k}");
+        }
+        // T Sigma T^T read back on the kept block is Sigma; it lies in the null space.
+        let a = Tangent::from_fn(|i, j| ((i * 5 + j * 11) % 7) as f64 - 3.0);
+        let sigma = a * a.transpose();
+        let p = basis.expand(&sigma);
+        assert_eq!(p, p.transpose());
+        assert!((basis.gather(&p) - sigma).abs().max() < 1e-15);
+        assert!((c * p).abs().max() < 1e-12 * p.abs().max());
+        // Singular eliminated block: no basis.
+        let mut bad = c;
+        for j in [axis, 6 + axis] {
+            bad[(0, j)] = 0.0;
+            bad[(1, j)] = 0.0;
+        }
+        assert!(TangentBasis::new(&bad, axis).is_none());
+    }
+}
