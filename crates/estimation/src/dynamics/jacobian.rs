@@ -39,8 +39,8 @@ pub(crate) const SHORT_STEP: f64 = 0.01;
 
 /// A 3 x 12 block of rows of an error-state Jacobian.
 type Rows3 = SMatrix<f64, 3, 12>;
-/// One row of an error-state Jacobian.
-type Row = SMatrix<f64, 1, 12>;
+/// Four 3 x 3 blocks of rows of an error-state Jacobian over `(p, theta, v, omega)`.
+type Blocks = [Matrix3<f64>; 4];
 
 /// `[0 .. M .. 0]`: `m` placed in the columns of the error block starting at `col`.
 fn rows_at(col: usize, m: &Matrix3<f64>) -> Rows3 {
@@ -212,14 +212,18 @@ impl Dynamics {
     /// product.
     fn short_step_jacobian(&self, mid: &RigidBodyState, h: f64) -> Covariance {
         let r = *mid.orientation.to_rotation_matrix().matrix();
-        let (acc, alpha) = match &self.environment {
-            Environment::FreeFlight(f) => self.free_flight_rows(f, &r, mid),
-            Environment::Conveyor(_) => self.free_flight_rows(&FreeFlight::default(), &r, mid),
-            Environment::Tether(t) => self.tether_rows(t, &r, mid),
-        };
         let blocks = |m: &Rows3| [0, 1, 2, 3].map(|k| m.fixed_view::<3, 3>(0, 3 * k).into_owned());
-        let [a0, a1, a2, a3] = blocks(&acc);
-        let [b0, b1, b2, b3] = blocks(&alpha);
+        let ([a0, a1, a2, a3], [b0, b1, b2, b3]) = match &self.environment {
+            Environment::Tether(t) => self.tether_blocks(t, &r, mid),
+            Environment::FreeFlight(f) => {
+                let (acc, alpha) = self.free_flight_rows(f, &r, mid);
+                (blocks(&acc), blocks(&alpha))
+            }
+            Environment::Conveyor(_) => {
+                let (acc, alpha) = self.free_flight_rows(&FreeFlight::default(), &r, mid);
+                (blocks(&acc), blocks(&alpha))
+            }
+        };
         let w = mid.angular_velocity.cross_matrix();
         let id = Matrix3::identity();
         let z = Matrix3::zeros();
@@ -277,8 +281,22 @@ impl Dynamics {
         )
     }
 
-    /// Chain rule through [`Dynamics::tether_accelerations`](super::Dynamics).
+    /// Chain rule through [`Dynamics::tether_accelerations`](super::Dynamics), as rows.
     fn tether_rows(&self, t: &Tether, r: &Matrix3<f64>, s: &RigidBodyState) -> (Rows3, Rows3) {
+        let (acc, alpha) = self.tether_blocks(t, r, s);
+        let mut rows = (Rows3::zeros(), Rows3::zeros());
+        for k in 0..4 {
+            rows.0.fixed_view_mut::<3, 3>(0, 3 * k).copy_from(&acc[k]);
+            rows.1.fixed_view_mut::<3, 3>(0, 3 * k).copy_from(&alpha[k]);
+        }
+        rows
+    }
+
+    /// The tether's rows of `A` (`d acc / dx`, `d alpha / dx`) as 3 x 3 blocks over the
+    /// columns `(p, theta, v, omega)`: the chain rule through the tension
+    /// `lambda = b / k` term by term, on the blocks that are not zero (the direction `n`,
+    /// length, lever and `k` depend on `(p, theta)` only).
+    fn tether_blocks(&self, t: &Tether, r: &Matrix3<f64>, s: &RigidBodyState) -> (Blocks, Blocks) {
         let (p, v, w) = (&s.position, &s.linear_velocity, &s.angular_velocity);
         let m = self.body.mass;
         let g = &self.body.gravity;
@@ -288,52 +306,77 @@ impl Dynamics {
         let len = d.norm().max(1e-12);
         let n = d / len;
         let a_dot = v + w.cross(&rw);
-        let (alpha0, da0_theta, da0_omega) = euler_terms(self.body.inertia.as_ref(), r, w);
+        let (alpha0, a0_theta, a0_omega) = euler_terms(self.body.inertia.as_ref(), r, w);
         let rxn = rw.cross(&n);
-
-        let sel_theta = rows_at(block::ORIENTATION, &id);
-        let sel_omega = rows_at(block::ANGULAR_VELOCITY, &id);
-        let j_rw = rows_at(block::ORIENTATION, &-rw.cross_matrix());
-        let j_d = rows_at(block::POSITION, &id) + j_rw;
-        let j_n = (id - n * n.transpose()) / len * j_d;
-        let j_len = n.transpose() * j_d;
-        let j_a = rows_at(
-            block::ORIENTATION,
-            &(w.cross_matrix() * j_rw.fixed_view::<3, 3>(0, block::ORIENTATION)),
-        ) + rows_at(block::LINEAR_VELOCITY, &id)
-            + rows_at(block::ANGULAR_VELOCITY, &-rw.cross_matrix());
-        let j_alpha0 =
-            rows_at(block::ORIENTATION, &da0_theta) + rows_at(block::ANGULAR_VELOCITY, &da0_omega);
-        let j_rxn = rw.cross_matrix() * j_n - n.cross_matrix() * j_rw;
-
-        let (k, y, j_k, j_y) = match &self.body.inertia {
+        let rx = rw.cross_matrix();
+        // d n = np dp + nt dtheta; d(da/dt)/dtheta = -[omega]x [r]x.
+        let np = (id - n * n.transpose()) / len;
+        let nt = -(np * rx);
+        let at = -(w.cross_matrix() * rx);
+        // d(r x n) = xp dp + xt dtheta.
+        let xp = rx * np;
+        let xt = rx * nt + n.cross_matrix() * rx;
+        let (k, y, yp, yt, kp, kt) = match &self.body.inertia {
             Some((_, inv)) => {
                 let inv_w = r * inv * r.transpose();
                 let y = inv_w * rxn;
-                let j_y =
-                    (inv_w * rxn.cross_matrix() - y.cross_matrix()) * sel_theta + inv_w * j_rxn;
-                let j_k = (y.transpose() * j_rxn + y.cross(&rxn).transpose() * sel_theta) * 2.0;
-                (1.0 / m + rxn.dot(&y), y, j_k, j_y)
+                let yp = inv_w * xp;
+                let yt = inv_w * (xt + rxn.cross_matrix()) - y.cross_matrix();
+                let kp = xp.tr_mul(&y) * 2.0;
+                let kt = (xt.tr_mul(&y) + y.cross(&rxn)) * 2.0;
+                (1.0 / m + rxn.dot(&y), y, yp, yt, kp, kt)
             }
-            None => (1.0 / m, Vector3::zeros(), Row::zeros(), Rows3::zeros()),
+            None => {
+                let z = Matrix3::zeros();
+                (
+                    1.0 / m,
+                    Vector3::zeros(),
+                    z,
+                    z,
+                    Vector3::zeros(),
+                    Vector3::zeros(),
+                )
+            }
         };
-
         let c = w.cross(&rw);
         let e = w.cross(&c);
         let nxw = n.cross(w);
-        let b = n.dot(g) + n.dot(&alpha0.cross(&rw)) + n.dot(&e) + a_dot.norm_squared() / len;
-        let j_b = (g + alpha0.cross(&rw) + e).transpose() * j_n
-            + rxn.transpose() * j_alpha0
-            + n.cross(&alpha0).transpose() * j_rw
-            + (c.cross(&n) + rw.cross(&nxw)).transpose() * sel_omega
-            + nxw.cross(w).transpose() * j_rw
-            + a_dot.transpose() * j_a * (2.0 / len)
-            - j_len * (a_dot.norm_squared() / (len * len));
+        let a2 = a_dot.norm_squared();
+        let b = n.dot(g) + n.dot(&alpha0.cross(&rw)) + n.dot(&e) + a2 / len;
+        let u = g + alpha0.cross(&rw) + e;
+        let q2 = a2 / (len * len);
+        let two = 2.0 / len;
+        // The gradient of b by blocks.
+        let bp = np * u - n * q2;
+        let bt = nt.tr_mul(&u)
+            + a0_theta.tr_mul(&rxn)
+            + rw.cross(&(n.cross(&alpha0) + nxw.cross(w)))
+            + at.tr_mul(&a_dot) * two
+            - rxn * q2;
+        let bv = a_dot * two;
+        let bw = a0_omega.tr_mul(&rxn) + c.cross(&n) + rw.cross(&nxw) + rw.cross(&a_dot) * two;
         let lambda = b / k;
-        let j_lambda = (j_b - j_k * lambda) / k;
-        let j_acc = -(j_n * lambda + n * j_lambda) / m;
-        let j_alpha = j_alpha0 - j_y * lambda - y * j_lambda;
-        (j_acc, j_alpha)
+        let jl = [
+            (bp - kp * lambda) / k,
+            (bt - kt * lambda) / k,
+            bv / k,
+            bw / k,
+        ];
+        let outer = |a: &Vector3<f64>, b: &Vector3<f64>| a * b.transpose();
+        let inv_m = 1.0 / m;
+        let acc = [
+            -(np * lambda + outer(&n, &jl[0])) * inv_m,
+            -(nt * lambda + outer(&n, &jl[1])) * inv_m,
+            -outer(&n, &jl[2]) * inv_m,
+            -outer(&n, &jl[3]) * inv_m,
+        ];
+        let alpha = [
+            -(yp * lambda + outer(&y, &jl[0])),
+            a0_theta - yt * lambda - outer(&y, &jl[1]),
+            -outer(&y, &jl[2]),
+            a0_omega - outer(&y, &jl[3]),
+        ];
+        (acc, alpha)
     }
 
     /// Jacobian of [`Dynamics::project`] at `s` (identity without a tether).

@@ -115,6 +115,9 @@ pub struct Ekf {
     estimate: Option<Estimate>,
     last_t: Option<f64>,
     stats: FilterStats,
+    /// The tether's tangent basis at a state (the last update's), reused when the next
+    /// update starts from that state.
+    tangent: Option<(RigidBodyState, tether::TangentBasis)>,
 }
 
 impl Ekf {
@@ -139,6 +142,7 @@ impl Ekf {
             estimate: None,
             last_t: None,
             stats: FilterStats::default(),
+            tangent: None,
         })
     }
 
@@ -244,7 +248,11 @@ impl Ekf {
             return Ok(UpdateOutcome::Initialised);
         };
         let (work, accepted, d2) = match self.dynamics.environment() {
-            Environment::Tether(_) => self.update_on_tether(est, &pose)?,
+            Environment::Tether(_) => {
+                let (work, accepted, d2, basis) = self.update_on_tether(est, &pose)?;
+                self.tangent = Some((work.state, basis));
+                (work, accepted, d2)
+            }
             _ => {
                 let mut work = self.propagate(est, pose.t);
                 let (accepted, d2) = self.fuse(&mut work, &pose)?;

@@ -45,11 +45,15 @@ pub(super) const NT: usize = 10;
 /// A covariance on the tangent coordinates `delta`.
 pub(super) type Tangent = Square<NT>;
 
+/// The kept error coordinates when eliminating `dp_k`, `dv_k`, for `k = 0, 1, 2`.
+const KEPT: [[usize; NT]; 3] = [
+    [1, 2, 3, 4, 5, 7, 8, 9, 10, 11],
+    [0, 2, 3, 4, 5, 6, 8, 9, 10, 11],
+    [0, 1, 3, 4, 5, 6, 7, 9, 10, 11],
+];
+
 /// Jacobian of the tether's constraint residuals (2 x 12).
 type ConstraintJacobian = SMatrix<f64, 2, 12>;
-
-/// A map from the tangent coordinates into the error space (12 x 10).
-type Basis = SMatrix<f64, 12, NT>;
 
 /// The tangent space of the constraint at a state, in eliminated coordinates.
 #[derive(Debug, Clone, Copy)]
@@ -73,13 +77,7 @@ impl TangentBasis {
     /// for (never for a finite state on a tether of positive length).
     pub(super) fn new(c: &ConstraintJacobian, axis: usize) -> Option<Self> {
         let dropped = [block::POSITION + axis, block::LINEAR_VELOCITY + axis];
-        let mut kept = [0; NT];
-        for (slot, i) in kept
-            .iter_mut()
-            .zip((0..12).filter(|i| !dropped.contains(i)))
-        {
-            *slot = i;
-        }
+        let kept = *KEPT.get(axis)?;
         let (a, b) = (c[(0, dropped[0])], c[(0, dropped[1])]);
         let (d, e) = (c[(1, dropped[0])], c[(1, dropped[1])]);
         let det = a * e - b * d;
@@ -122,81 +120,116 @@ impl TangentBasis {
         Tangent::from_fn(|i, j| p[(self.kept[i], self.kept[j])])
     }
 
-    /// `P = T Sigma T^T` (exactly symmetric for a symmetric `sigma`).
+    /// The error coordinates in the order kept, then eliminated.
+    fn order(&self) -> [usize; 12] {
+        let [d0, d1] = self.dropped();
+        std::array::from_fn(|i| {
+            self.kept
+                .get(i)
+                .copied()
+                .unwrap_or(if i == NT { d0 } else { d1 })
+        })
+    }
+
+    /// `P = T Sigma T^T` (exactly symmetric for a symmetric `sigma`). In the order kept,
+    /// eliminated: `[[Sigma, Sigma M^T], [M Sigma, M Sigma M^T]]` (`M`: the eliminated rows
+    /// of `T`), scattered to the error coordinates.
     pub(super) fn expand(&self, sigma: &Tangent) -> Covariance {
-        let mut p = Covariance::zeros();
-        for (j, &cj) in self.kept.iter().enumerate() {
-            for (i, &ci) in self.kept.iter().enumerate() {
-                p[(ci, cj)] = sigma[(i, j)];
-            }
-        }
-        let dropped = self.dropped();
         // u_r = Sigma m_r: the cross-covariances of the eliminated coordinates.
         let mut u = [[0.0; NT]; 2];
         for (u_r, m_r) in u.iter_mut().zip(&self.eliminated) {
-            for (j, &m) in m_r.iter().enumerate() {
-                for (acc, s) in u_r.iter_mut().zip(sigma.column(j).iter()) {
+            for (col, &m) in sigma.as_slice().chunks_exact(NT).zip(m_r) {
+                for (acc, s) in u_r.iter_mut().zip(col) {
                     *acc += s * m;
                 }
-            }
-        }
-        for (r, &dr) in dropped.iter().enumerate() {
-            for (i, &ci) in self.kept.iter().enumerate() {
-                p[(dr, ci)] = u[r][i];
-                p[(ci, dr)] = u[r][i];
             }
         }
         let dot =
             |a: &[f64; NT], b: &[f64; NT]| -> f64 { a.iter().zip(b).map(|(x, y)| x * y).sum() };
         let (m0, m1) = (&self.eliminated[0], &self.eliminated[1]);
-        p[(dropped[0], dropped[0])] = dot(m0, &u[0]);
-        p[(dropped[1], dropped[1])] = dot(m1, &u[1]);
         let cross = dot(m0, &u[1]);
-        p[(dropped[0], dropped[1])] = cross;
-        p[(dropped[1], dropped[0])] = cross;
+        let corner = [[dot(m0, &u[0]), cross], [cross, dot(m1, &u[1])]];
+        let order = self.order();
+        let mut p = Covariance::zeros();
+        let out = p.as_mut_slice();
+        let mut put = |i: usize, j: usize, x: f64| {
+            if let Some(slot) = out.get_mut(12 * j + i) {
+                *slot = x;
+            }
+        };
+        for (j, col) in sigma.as_slice().chunks_exact(NT).enumerate() {
+            let cj = order[j];
+            for (&ci, &x) in order.iter().zip(col) {
+                put(ci, cj, x);
+            }
+            for (r, u_r) in u.iter().enumerate() {
+                put(order[NT + r], cj, u_r[j]);
+                put(cj, order[NT + r], u_r[j]);
+            }
+        }
+        for (r, row) in corner.iter().enumerate() {
+            for (q, &x) in row.iter().enumerate() {
+                put(order[NT + r], order[NT + q], x);
+            }
+        }
         p
     }
 
-    /// `M T` for a 12 x 12 `m` (three column operations per column of `T`).
-    fn right(&self, m: &Covariance) -> Basis {
+    /// `S J_p M T` for a 12 x 12 map `m` (a flow Jacobian) from this tangent space into the
+    /// error space at a state whose basis eliminates the same axis, with `J_p` the tether
+    /// projection's Jacobian (identity but for the position and velocity rows `rows`;
+    /// `None`: the identity). Column by column: `g = (M T)[:, b]` is three columns of `m`;
+    /// the kept rows of `J_p g` are entries of `g` but for the four moved position and
+    /// velocity rows, read from `J_rows g` (all branch-free gathers).
+    pub(super) fn reduce(&self, m: &Covariance, rows: Option<&ProjectionRows>) -> Tangent {
         let [d0, d1] = self.dropped();
-        let mut out = Basis::zeros();
-        for (b, &i) in self.kept.iter().enumerate() {
-            let (m0, m1) = (self.eliminated[0][b], self.eliminated[1][b]);
-            for r in 0..12 {
-                out[(r, b)] = m[(r, i)] + m[(r, d0)] * m0 + m[(r, d1)] * m1;
+        // Columns of the stacked 6 x 12 moved rows of J_p.
+        let mut j_cols = [[0.0; 6]; 12];
+        if let Some(r) = rows {
+            for (c, col) in j_cols.iter_mut().enumerate() {
+                for i in 0..3 {
+                    col[i] = r.position[(i, c)];
+                    col[3 + i] = r.velocity[(i, c)];
+                }
             }
         }
-        out
-    }
-
-    /// `S J_p G`: the kept rows of the tether projection `J_p` (identity but for the
-    /// position and velocity rows `rows`) applied to `g` (12 x 10, a map into the error
-    /// space), for a basis eliminating the same axis as this one.
-    fn kept_rows(&self, g: &Basis, rows: Option<&ProjectionRows>) -> Tangent {
-        let moved = rows.map(|r| (r.position.transpose(), r.velocity.transpose()));
+        // Where kept row a reads from in [g; J_rows g]: position row i -> 12 + i,
+        // velocity row i -> 15 + i.
+        let source: [usize; NT] = std::array::from_fn(|a| {
+            let i = self.kept[a];
+            match (rows.is_some(), i) {
+                (true, 0..=2) => 12 + i,
+                (true, 6..=8) => 9 + i,
+                _ => i,
+            }
+        });
+        let slice = m.as_slice();
+        let column = |k: usize| slice.get(12 * k..12 * k + 12).unwrap_or(&[]);
+        let (c0, c1) = (column(d0), column(d1));
+        let moves = rows.is_some();
         let mut out = Tangent::zeros();
-        for (a, &i) in self.kept.iter().enumerate() {
-            let j_row = match (&moved, i) {
-                (Some((p, _)), 0..=2) => Some(p.column(i - block::POSITION)),
-                (Some((_, v)), 6..=8) => Some(v.column(i - block::LINEAR_VELOCITY)),
-                _ => None,
-            };
-            for b in 0..NT {
-                let col = g.column(b);
-                out[(a, b)] = match &j_row {
-                    Some(j) => j.dot(&col),
-                    None => col[i],
-                };
+        for (b, out_col) in out.as_mut_slice().chunks_exact_mut(NT).enumerate() {
+            let (m0, m1) = (self.eliminated[0][b], self.eliminated[1][b]);
+            let mut g = [0.0; 12];
+            for (((x, a), u), v) in g.iter_mut().zip(column(self.kept[b])).zip(c0).zip(c1) {
+                *x = a + u * m0 + v * m1;
+            }
+            let mut moved = [0.0; 6];
+            if moves {
+                for (gr, jc) in g.iter().zip(&j_cols) {
+                    for (acc, j) in moved.iter_mut().zip(jc) {
+                        *acc += j * gr;
+                    }
+                }
+            }
+            let mut ext = [0.0; 18];
+            ext[..12].copy_from_slice(&g);
+            ext[12..].copy_from_slice(&moved);
+            for (o, &src) in out_col.iter_mut().zip(&source) {
+                *o = ext.get(src).copied().unwrap_or(0.0);
             }
         }
         out
-    }
-
-    /// `S M T` for a 12 x 12 map `m` from this tangent space into one eliminating the same
-    /// axis (the flow Jacobian over several steps).
-    pub(super) fn reduce(&self, m: &Covariance) -> Tangent {
-        self.kept_rows(&self.right(m), None)
     }
 
     /// `T delta`.
@@ -325,18 +358,23 @@ impl Ekf {
         t: f64,
     ) -> Option<(RigidBodyState, TangentBasis, Tangent)> {
         let dt = t - est.t;
-        let c = self.dynamics.constraint_jacobian(&est.state)?;
-        let basis = TangentBasis::new(&c, TangentBasis::axis_of(&c))?;
+        let basis = match &self.tangent {
+            Some((state, basis)) if *state == est.state => *basis,
+            _ => {
+                let c = self.dynamics.constraint_jacobian(&est.state)?;
+                TangentBasis::new(&c, TangentBasis::axis_of(&c))?
+            }
+        };
         let (n, h) = self.dynamics.steps(dt);
         let (state, flow) = if n == 1 && h <= SHORT_STEP {
             // One step: S J_p Phi T without forming J_p Phi.
             let (raw, phi) = self.dynamics.smooth_step_with_jacobian(&est.state, h);
             let rows = self.dynamics.projection_rows(&raw);
-            let flow = basis.kept_rows(&basis.right(&phi), rows.as_ref());
+            let flow = basis.reduce(&phi, rows.as_ref());
             (self.dynamics.project(&raw), flow)
         } else {
             let (state, f) = self.dynamics.flow_with_jacobian(&est.state, dt);
-            (state, basis.reduce(&f))
+            (state, basis.reduce(&f, None))
         };
         let c_next = self.dynamics.constraint_jacobian(&state)?;
         let next = TangentBasis::new(&c_next, basis.axis())?;
@@ -359,8 +397,8 @@ impl Ekf {
 
     /// One tether update: prediction to the pose's time, gated pose update on the tangent
     /// space, projection of state and covariance. Returns the new estimate, whether the
-    /// pose was fused and its squared Mahalanobis distance (the prediction alone when it
-    /// was gated out).
+    /// pose was fused, its squared Mahalanobis distance (the prediction alone when it
+    /// was gated out) and the tangent basis at the new estimate's state.
     ///
     /// # Errors
     /// [`EstimationError::NumericalFailure`] when no basis can be formed (a non-finite
@@ -369,7 +407,7 @@ impl Ekf {
         &self,
         est: &Estimate,
         pose: &ValidPose,
-    ) -> Result<(Estimate, bool, f64)> {
+    ) -> Result<(Estimate, bool, f64, TangentBasis)> {
         let failure = |step: &str| EstimationError::NumericalFailure {
             step: step.to_owned(),
         };
@@ -386,7 +424,7 @@ impl Ekf {
                 state: predicted,
                 covariance: basis.expand(&sigma),
             };
-            return Ok((prediction, false, innovation.d2));
+            return Ok((prediction, false, innovation.d2, basis));
         }
         let delta = innovation.apply(&mut sigma);
         let corrected = predicted.retract(&basis.tangent(&delta));
@@ -404,7 +442,7 @@ impl Ekf {
             state,
             covariance: next.expand(&sigma),
         };
-        Ok((updated, true, innovation.d2))
+        Ok((updated, true, innovation.d2, next))
     }
 }
 
