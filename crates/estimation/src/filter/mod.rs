@@ -247,23 +247,37 @@ impl Ekf {
             self.last_t = Some(pose.t);
             return Ok(UpdateOutcome::Initialised);
         };
-        let (work, accepted, d2) = match self.dynamics.environment() {
+        // The estimate becomes the update (or, gated out, the prediction) in place.
+        let (accepted, d2) = match self.dynamics.environment() {
             Environment::Tether(_) => {
-                let (work, accepted, d2, basis) = self.update_on_tether(est, &pose)?;
-                self.tangent = Some((work.state, basis));
-                (work, accepted, d2)
+                let step = tether::TetherStep {
+                    dynamics: &self.dynamics,
+                    settings: &self.settings,
+                    cached: self.tangent.as_ref(),
+                };
+                let Some(est) = self.estimate.as_mut() else {
+                    return Err(EstimationError::NotInitialised {
+                        have: 0,
+                        need: self.settings.init_samples,
+                    });
+                };
+                let (accepted, d2, basis) = step.update(est, &pose)?;
+                self.tangent = Some((est.state, basis));
+                (accepted, d2)
             }
             _ => {
                 let mut work = self.propagate(est, pose.t);
                 let (accepted, d2) = self.fuse(&mut work, &pose)?;
-                (work, accepted, d2)
+                self.estimate = Some(work);
+                (accepted, d2)
             }
         };
         self.last_t = Some(pose.t);
         match accepted {
             true => {
-                let refit = self.refit_window(&pose);
-                self.estimate = Some(refit.unwrap_or(work));
+                if let Some(refit) = self.refit_window(&pose) {
+                    self.estimate = Some(refit);
+                }
                 self.rejected_run.clear();
                 self.stats.samples_used += 1;
                 Ok(UpdateOutcome::Accepted {
@@ -272,7 +286,6 @@ impl Ekf {
             }
             false => {
                 self.stats.outliers_rejected += 1;
-                self.estimate = Some(work);
                 self.rejected_run.push(pose);
                 if self.rejected_run.len() >= self.settings.max_consecutive_outliers {
                     self.reinitialise_from_rejected();
@@ -380,7 +393,12 @@ impl Ekf {
         if dt <= 0.0 {
             return *est;
         }
-        if let Some(tethered) = self.propagate_on_tether(est, t) {
+        let step = tether::TetherStep {
+            dynamics: &self.dynamics,
+            settings: &self.settings,
+            cached: self.tangent.as_ref(),
+        };
+        if let Some(tethered) = step.propagate(est, t) {
             return tethered;
         }
         let split = if is_split(&est.covariance) {
@@ -442,7 +460,7 @@ impl Ekf {
     /// covariance is block diagonal and the update splits exactly into a position update
     /// of `(p, v)` and an attitude update of `(theta, omega)`.
     fn fuse(&self, est: &mut Estimate, pose: &ValidPose) -> Result<(bool, f64)> {
-        let (r, variances) = self.pose_residual(&est.state, pose);
+        let (r, variances) = pose_residual(&self.settings, &est.state, pose);
         let [vp, _, _, vr, _, _] = variances;
         let (dp, dtheta) = (
             nalgebra::Vector3::new(r[0], r[1], r[2]),
@@ -490,21 +508,6 @@ impl Ekf {
         Ok((true, d2))
     }
 
-    /// Pose residual `(p_m - p, log(q_m q^-1))` (the sign of `q_m` is irrelevant) and the
-    /// measurement variances.
-    fn pose_residual(&self, state: &RigidBodyState, pose: &ValidPose) -> ([f64; 6], [f64; 6]) {
-        let dp = pose.position - state.position;
-        let dtheta = rotation_vector(&(pose.orientation * state.orientation.inverse()));
-        let (vp, vr) = (
-            self.settings.position_noise.powi(2),
-            self.settings.orientation_noise.powi(2),
-        );
-        (
-            [dp.x, dp.y, dp.z, dtheta.x, dtheta.y, dtheta.z],
-            [vp, vp, vp, vr, vr, vr],
-        )
-    }
-
     /// The tether: conditions the estimate on its constraint `c(x) = 0` (a measurement
     /// without noise: the state corrected by `-K c(x)` and projected, `P - K C P`); the
     /// filter then keeps the covariance on the constraint's tangent space. Identity
@@ -540,6 +543,25 @@ impl Ekf {
             }
         }
     }
+}
+
+/// Pose residual `(p_m - p, log(q_m q^-1))` (the sign of `q_m` is irrelevant) and the
+/// measurement variances.
+fn pose_residual(
+    settings: &EkfSettings,
+    state: &RigidBodyState,
+    pose: &ValidPose,
+) -> ([f64; 6], [f64; 6]) {
+    let dp = pose.position - state.position;
+    let dtheta = rotation_vector(&(pose.orientation * state.orientation.inverse()));
+    let (vp, vr) = (
+        settings.position_noise.powi(2),
+        settings.orientation_noise.powi(2),
+    );
+    (
+        [dp.x, dp.y, dp.z, dtheta.x, dtheta.y, dtheta.z],
+        [vp, vp, vp, vr, vr, vr],
+    )
 }
 
 /// True when `p` has no correlation between translation `(p, v)` and rotation

@@ -32,8 +32,9 @@
 use nalgebra::SMatrix;
 
 use super::correction::Innovation;
-use super::{Ekf, Estimate};
-use crate::dynamics::{ProjectionRows, SHORT_STEP};
+use super::settings::EkfSettings;
+use super::{pose_residual, Estimate};
+use crate::dynamics::{Dynamics, ProjectionRows, SHORT_STEP};
 use crate::error::{EstimationError, Result};
 use crate::measurement::ValidPose;
 use crate::sparse::{congruence_dense, Square};
@@ -134,7 +135,15 @@ impl TangentBasis {
     /// `P = T Sigma T^T` (exactly symmetric for a symmetric `sigma`). In the order kept,
     /// eliminated: `[[Sigma, Sigma M^T], [M Sigma, M Sigma M^T]]` (`M`: the eliminated rows
     /// of `T`), scattered to the error coordinates.
-    pub(super) fn expand(&self, sigma: &Tangent) -> Covariance {
+    #[cfg(test)]
+    fn expand(&self, sigma: &Tangent) -> Covariance {
+        let mut p = Covariance::zeros();
+        self.expand_into(sigma, &mut p);
+        p
+    }
+
+    /// [`TangentBasis::expand`] into `p` (every entry written).
+    pub(super) fn expand_into(&self, sigma: &Tangent, p: &mut Covariance) {
         // u_r = Sigma m_r: the cross-covariances of the eliminated coordinates.
         let mut u = [[0.0; NT]; 2];
         for (u_r, m_r) in u.iter_mut().zip(&self.eliminated) {
@@ -150,7 +159,6 @@ impl TangentBasis {
         let cross = dot(m0, &u[1]);
         let corner = [[dot(m0, &u[0]), cross], [cross, dot(m1, &u[1])]];
         let order = self.order();
-        let mut p = Covariance::zeros();
         let out = p.as_mut_slice();
         let mut put = |i: usize, j: usize, x: f64| {
             if let Some(slot) = out.get_mut(12 * j + i) {
@@ -172,7 +180,6 @@ impl TangentBasis {
                 put(order[NT + r], order[NT + q], x);
             }
         }
-        p
     }
 
     /// `S J_p M T` for a 12 x 12 map `m` (a flow Jacobian) from this tangent space into the
@@ -255,14 +262,14 @@ impl TangentBasis {
         q: &ProcessNoise,
         c: &ConstraintJacobian,
     ) -> Option<Tangent> {
-        let mut qc = [[0.0; 2]; 12];
+        let mut qc = [[0.0_f64; 2]; 12];
         for (a, row) in qc.iter_mut().enumerate() {
             let partner = (a + 6) % 12;
             for (r, x) in row.iter_mut().enumerate() {
                 *x = q.diagonal[a] * c[(r, a)] + q.coupling[a] * c[(r, partner)];
             }
         }
-        let mut g = nalgebra::Matrix2::zeros();
+        let mut g = nalgebra::Matrix2::<f64>::zeros();
         for (a, row) in qc.iter().enumerate() {
             for r in 0..2 {
                 for s in 0..2 {
@@ -271,16 +278,22 @@ impl TangentBasis {
             }
         }
         let g_inv = g.try_inverse()?;
-        // v_i = G^-1 u_i for the kept rows u_i of Q C^T.
+        // -u_i^T G^-1 u_j for the kept rows u of Q C^T, on the lower triangle, mirrored.
+        let g_sym = [
+            g_inv[(0, 0)],
+            0.5 * (g_inv[(0, 1)] + g_inv[(1, 0)]),
+            g_inv[(1, 1)],
+        ];
         let mut out = Tangent::zeros();
         for (j, &cj) in self.kept.iter().enumerate() {
-            let u = nalgebra::Vector2::new(qc[cj][0], qc[cj][1]);
-            let v = g_inv * u;
-            for (i, &ci) in self.kept.iter().enumerate() {
-                out[(i, j)] = -(qc[ci][0] * v[0] + qc[ci][1] * v[1]);
+            let [u0, u1] = qc[cj];
+            let v = [g_sym[0] * u0 + g_sym[1] * u1, g_sym[1] * u0 + g_sym[2] * u1];
+            for (i, &ci) in self.kept.iter().enumerate().skip(j) {
+                let x = -(qc[ci][0] * v[0] + qc[ci][1] * v[1]);
+                out[(i, j)] = x;
+                out[(j, i)] = x;
             }
         }
-        crate::sparse::symmetrise(&mut out);
         for (i, &ci) in self.kept.iter().enumerate() {
             out[(i, i)] += q.diagonal[ci];
             let partner = (ci + 6) % 12;
@@ -338,27 +351,37 @@ pub(super) struct ProcessNoise {
     pub coupling: [f64; 12],
 }
 
-impl Ekf {
-    /// The process noise over `dt` (see [`Ekf::add_process_noise`]).
+/// What a tether step reads of the filter (borrowed apart from its estimate, which the
+/// update changes in place).
+pub(super) struct TetherStep<'a> {
+    /// The model.
+    pub dynamics: &'a Dynamics,
+    /// The filter settings.
+    pub settings: &'a EkfSettings,
+    /// The basis at a state, reused when a step starts there.
+    pub cached: Option<&'a (RigidBodyState, TangentBasis)>,
+}
+
+impl TetherStep<'_> {
+    /// The process noise over `dt` (the entries of [`Ekf::add_process_noise`]).
     fn process_noise(&self, dt: f64) -> ProcessNoise {
-        let mut q = Covariance::zeros();
-        self.add_process_noise(&mut q, dt);
+        let qa = self.settings.linear_acceleration_noise.powi(2);
+        let qw = self.settings.angular_acceleration_noise.powi(2);
+        let (d1, d2, d3) = (dt, dt * dt / 2.0, dt * dt * dt / 3.0);
+        // Coordinates 0..3 position, 3..6 attitude, 6..9 velocity, 9..12 angular velocity.
+        let q = |a: usize| if a % 6 < 3 { qa } else { qw };
         ProcessNoise {
-            diagonal: std::array::from_fn(|a| q[(a, a)]),
-            coupling: std::array::from_fn(|a| q[(a, (a + 6) % 12)]),
+            diagonal: std::array::from_fn(|a| q(a) * if a < 6 { d3 } else { d1 }),
+            coupling: std::array::from_fn(|a| q(a) * d2),
         }
     }
 
     /// The prediction on the tangent space: the state at `t`, the basis there and the
     /// covariance of its tangent coordinates. `None` without a tether or when a basis
     /// cannot be formed.
-    fn predict_on_tether(
-        &self,
-        est: &Estimate,
-        t: f64,
-    ) -> Option<(RigidBodyState, TangentBasis, Tangent)> {
+    fn predict(&self, est: &Estimate, t: f64) -> Option<(RigidBodyState, TangentBasis, Tangent)> {
         let dt = t - est.t;
-        let basis = match &self.tangent {
+        let basis = match self.cached {
             Some((state, basis)) if *state == est.state => *basis,
             _ => {
                 let c = self.dynamics.constraint_jacobian(&est.state)?;
@@ -386,45 +409,46 @@ impl Ekf {
     /// The tether's propagation on the tangent space (see the module documentation);
     /// `None` without a tether or when a basis cannot be formed (then the caller
     /// propagates the full covariance).
-    pub(super) fn propagate_on_tether(&self, est: &Estimate, t: f64) -> Option<Estimate> {
-        let (state, basis, sigma) = self.predict_on_tether(est, t)?;
-        Some(Estimate {
+    pub(super) fn propagate(&self, est: &Estimate, t: f64) -> Option<Estimate> {
+        let (state, basis, sigma) = self.predict(est, t)?;
+        let mut out = Estimate {
             t,
             state,
-            covariance: basis.expand(&sigma),
-        })
+            covariance: Covariance::zeros(),
+        };
+        basis.expand_into(&sigma, &mut out.covariance);
+        Some(out)
     }
 
-    /// One tether update: prediction to the pose's time, gated pose update on the tangent
-    /// space, projection of state and covariance. Returns the new estimate, whether the
-    /// pose was fused, its squared Mahalanobis distance (the prediction alone when it
-    /// was gated out) and the tangent basis at the new estimate's state.
+    /// One tether update of `est` in place: prediction to the pose's time, gated pose
+    /// update on the tangent space, projection of the state (the covariance expressed on
+    /// the tangent space there). Returns whether the pose was fused (otherwise `est` is the
+    /// prediction), its squared Mahalanobis distance and the basis at the new state.
     ///
     /// # Errors
     /// [`EstimationError::NumericalFailure`] when no basis can be formed (a non-finite
-    /// state) or the innovation covariance is not positive definite.
-    pub(super) fn update_on_tether(
+    /// state) or the innovation covariance is not positive definite; `est` is then
+    /// unchanged.
+    pub(super) fn update(
         &self,
-        est: &Estimate,
+        est: &mut Estimate,
         pose: &ValidPose,
-    ) -> Result<(Estimate, bool, f64, TangentBasis)> {
+    ) -> Result<(bool, f64, TangentBasis)> {
         let failure = |step: &str| EstimationError::NumericalFailure {
             step: step.to_owned(),
         };
         let (predicted, basis, mut sigma) = self
-            .predict_on_tether(est, pose.t)
+            .predict(est, pose.t)
             .ok_or_else(|| failure("tether tangent space"))?;
-        let (r, variances) = self.pose_residual(&predicted, pose);
+        let (r, variances) = pose_residual(self.settings, &predicted, pose);
         let innovation = basis
             .pose_innovation(&sigma, &r, &variances)
             .ok_or_else(|| failure("innovation covariance factorisation"))?;
         if innovation.d2 > self.settings.gate_threshold {
-            let prediction = Estimate {
-                t: pose.t,
-                state: predicted,
-                covariance: basis.expand(&sigma),
-            };
-            return Ok((prediction, false, innovation.d2, basis));
+            est.t = pose.t;
+            est.state = predicted;
+            basis.expand_into(&sigma, &mut est.covariance);
+            return Ok((false, innovation.d2, basis));
         }
         let delta = innovation.apply(&mut sigma);
         let corrected = predicted.retract(&basis.tangent(&delta));
@@ -437,12 +461,10 @@ impl Ekf {
         if !state.is_finite() {
             return Err(failure("state update"));
         }
-        let updated = Estimate {
-            t: pose.t,
-            state,
-            covariance: next.expand(&sigma),
-        };
-        Ok((updated, true, innovation.d2, next))
+        est.t = pose.t;
+        est.state = state;
+        next.expand_into(&sigma, &mut est.covariance);
+        Ok((true, innovation.d2, next))
     }
 }
 
