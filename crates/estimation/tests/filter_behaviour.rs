@@ -213,3 +213,46 @@ fn invalid_settings_are_rejected() {
     .is_err());
     assert!(Ekf::new(&no_inertia, &env, &EkfSettings::default()).is_ok());
 }
+
+/// A rope that goes slack: the tether model is a rigid rod (it assumes the tether taut),
+/// so a body tossed towards the anchor, which then flies freely inside the sphere, is a
+/// model mismatch. The filter must stay well-defined: every update succeeds, the estimate
+/// stays finite and on the constraint with a finite symmetric covariance, and the mismatch
+/// shows as gated outliers and re-initialisations.
+#[test]
+fn a_slack_tether_is_a_detected_mismatch_not_a_failure() {
+    let tether = Tether::default();
+    let body = BodyModel::default();
+    // Hanging straight down (attachment on the sphere), tossed up towards the anchor.
+    let start = RigidBodyState {
+        position: tether.anchor - Vector3::z() * tether.length - tether.attachment,
+        linear_velocity: Vector3::new(0.3, 0.2, 2.5),
+        ..RigidBodyState::default()
+    };
+    let truth = synthetic::truth(&Environment::default(), &start, 200);
+    let inside = truth.iter().filter(|(_, s)| {
+        (s.position + s.orientation * tether.attachment - tether.anchor).norm()
+            < tether.length - 0.05
+    });
+    assert!(inside.count() > 100, "the rope must go slack");
+    let meas = synthetic::measure(&truth, 1e-3, 0.5_f64.to_radians(), 11);
+    let env = Environment::Tether(tether);
+    let mut ekf = Ekf::new(&body, &env, &EkfSettings::default()).unwrap_or_else(|e| panic!("{e}"));
+    for m in &meas {
+        ekf.update(m).unwrap_or_else(|e| panic!("{e}"));
+        if let Some(e) = ekf.estimate() {
+            assert!(e.state.is_finite());
+            let a = e.state.position + e.state.orientation * tether.attachment;
+            assert!(((a - tether.anchor).norm() - tether.length).abs() < 1e-6);
+            let p = &e.covariance;
+            assert!(p.iter().all(|x| x.is_finite()));
+            assert!((p - p.transpose()).abs().max() <= 1e-12 * p.abs().max());
+        }
+    }
+    let stats = ekf.stats();
+    println!("slack rope over 0.8 s, 200 samples: {stats:?}");
+    assert!(
+        stats.outliers_rejected > 0 && stats.reinitialisations > 0,
+        "{stats:?}"
+    );
+}

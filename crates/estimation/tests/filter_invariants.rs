@@ -1,5 +1,5 @@
 //! Property tests of the filter: unit quaternion, symmetric positive semi-definite
-//! covariance, the tether constraint kept by the tether-aware filter.
+//! covariance, the tether constraint (state and covariance) kept by the tether-aware filter.
 
 #[path = "common/synthetic.rs"]
 mod synthetic;
@@ -70,8 +70,17 @@ proptest! {
         };
         for e in filtered(&Environment::Tether(tether), &start, seed) {
             check_estimate(&e)?;
-            let a = e.state.position + e.state.orientation * tether.attachment;
+            let rw = e.state.orientation * tether.attachment;
+            let a = e.state.position + rw;
             prop_assert!(((a - tether.anchor).norm() - tether.length).abs() < 1e-6);
+            // The covariance lies on the constraint's tangent space: the tether length
+            // (gradient [n, r x n, 0, 0]) has no variance.
+            let n = (a - tether.anchor).normalize();
+            let mut grad = estimation::ErrorVector::zeros();
+            grad.fixed_rows_mut::<3>(estimation::block::POSITION).copy_from(&n);
+            grad.fixed_rows_mut::<3>(estimation::block::ORIENTATION).copy_from(&rw.cross(&n));
+            let var = (grad.transpose() * e.covariance * grad)[(0, 0)];
+            prop_assert!(var.abs() <= 1e-12 * e.covariance.abs().max(), "length variance {var:e}");
         }
     }
 }

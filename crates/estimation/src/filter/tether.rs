@@ -53,6 +53,9 @@ const KEPT: [[usize; NT]; 3] = [
     [0, 1, 3, 4, 5, 6, 7, 9, 10, 11],
 ];
 
+/// The two axes other than `k`, for `k = 0, 1, 2`.
+const KEPT_AXES: [[usize; 2]; 3] = [[1, 2], [0, 2], [0, 1]];
+
 /// Jacobian of the tether's constraint residuals (2 x 12).
 type ConstraintJacobian = SMatrix<f64, 2, 12>;
 
@@ -190,23 +193,25 @@ impl TangentBasis {
     /// velocity rows, read from `J_rows g` (all branch-free gathers).
     pub(super) fn reduce(&self, m: &Covariance, rows: Option<&ProjectionRows>) -> Tangent {
         let [d0, d1] = self.dropped();
-        // Columns of the stacked 6 x 12 moved rows of J_p.
-        let mut j_cols = [[0.0; 6]; 12];
+        // The moved rows: the kept position axes, then the kept velocity axes.
+        let axes = KEPT_AXES.get(self.axis).copied().unwrap_or([0, 1]);
+        // Columns of the stacked 4 x 12 moved rows of J_p.
+        let mut j_cols = [[0.0; 4]; 12];
         if let Some(r) = rows {
             for (c, col) in j_cols.iter_mut().enumerate() {
-                for i in 0..3 {
-                    col[i] = r.position[(i, c)];
-                    col[3 + i] = r.velocity[(i, c)];
+                for (slot, &i) in axes.iter().enumerate() {
+                    col[slot] = r.position[(i, c)];
+                    col[2 + slot] = r.velocity[(i, c)];
                 }
             }
         }
-        // Where kept row a reads from in [g; J_rows g]: position row i -> 12 + i,
-        // velocity row i -> 15 + i.
+        // Where kept row a reads from in [g; J_rows g].
         let source: [usize; NT] = std::array::from_fn(|a| {
             let i = self.kept[a];
+            let slot = |axis: usize| usize::from(axes[1] == axis);
             match (rows.is_some(), i) {
-                (true, 0..=2) => 12 + i,
-                (true, 6..=8) => 9 + i,
+                (true, 0..=2) => 12 + slot(i),
+                (true, 6..=8) => 14 + slot(i - 6),
                 _ => i,
             }
         });
@@ -221,7 +226,7 @@ impl TangentBasis {
             for (((x, a), u), v) in g.iter_mut().zip(column(self.kept[b])).zip(c0).zip(c1) {
                 *x = a + u * m0 + v * m1;
             }
-            let mut moved = [0.0; 6];
+            let mut moved = [0.0; 4];
             if moves {
                 for (gr, jc) in g.iter().zip(&j_cols) {
                     for (acc, j) in moved.iter_mut().zip(jc) {
@@ -229,7 +234,7 @@ impl TangentBasis {
                     }
                 }
             }
-            let mut ext = [0.0; 18];
+            let mut ext = [0.0; 16];
             ext[..12].copy_from_slice(&g);
             ext[12..].copy_from_slice(&moved);
             for (o, &src) in out_col.iter_mut().zip(&source) {
