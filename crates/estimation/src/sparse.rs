@@ -122,10 +122,34 @@ pub(crate) fn congruence<const N: usize>(f: &Square<N>, p: &Square<N>) -> Square
 }
 
 /// `f p f^T` for symmetric `p` and dense `f` (no zero test); exactly symmetric.
+///
+/// From `N = 10` on: the rows of `g = f p` are sums of columns of `p` (its rows, `p` being
+/// symmetric), and `(g f^T)[i, j]` is the dot product of rows `i` of `g` and `j` of `f`:
+/// only the lower triangle is formed (`N (N + 1) / 2` dot products instead of `N^2` column
+/// updates), then mirrored. Below, two products of column updates (cheaper there).
 pub(crate) fn congruence_dense<const N: usize>(f: &Square<N>, p: &Square<N>) -> Square<N> {
-    let g = mul_dense(f, p);
-    let mut out = mul_dense(&g, &f.transpose());
-    symmetrise(&mut out);
+    if N < 10 {
+        // Small (the 6 x 6 halves): two products of column updates are cheaper.
+        let g = mul_dense(f, p);
+        let mut out = mul_dense(&g, &f.transpose());
+        symmetrise(&mut out);
+        return out;
+    }
+    let f_rows: [[f64; N]; N] = std::array::from_fn(|j| std::array::from_fn(|k| f[(j, k)]));
+    let mut g_rows = [[0.0; N]; N];
+    for (row, f_row) in g_rows.iter_mut().zip(&f_rows) {
+        for (p_col, &s) in p.as_slice().chunks_exact(N).zip(f_row) {
+            axpy(row, p_col, s);
+        }
+    }
+    let mut out = Square::<N>::zeros();
+    for (i, g_row) in g_rows.iter().enumerate() {
+        for (j, f_row) in f_rows.iter().enumerate().take(i + 1) {
+            let x: f64 = g_row.iter().zip(f_row).map(|(a, b)| a * b).sum();
+            out[(i, j)] = x;
+            out[(j, i)] = x;
+        }
+    }
     out
 }
 

@@ -1,10 +1,14 @@
-//! The gated pose correction `H = [I_M 0]` of an `N`-dimensional error state, in place.
+//! The gated pose correction of an `N`-dimensional error state, in place (`H = [I_M 0]`,
+//! or a general `H`).
 //!
 //! With `S = P[0..M, 0..M] + R = L L^T` (Cholesky), `W^T = L^-1 H P` (M x N) and
 //! `y = L^-1 r`: the squared Mahalanobis distance is `|y|^2`, the correction
 //! `K r = W y` and the updated covariance `P - K H P = P - W W^T`, the square-root form
 //! of the Kalman update (exactly symmetric, no inverse). Because `H` selects the first `M`
 //! error coordinates, `H P` is a copy and every product works on `N`-vectors.
+//!
+//! [`Innovation::from_rows`] takes a general `H P` and `H P H^T` instead (the tether's
+//! 10-dimensional tangent coordinates, where one measured coordinate is a combination).
 //!
 //! The full filter uses `N = 12, M = 6` (position and attitude measured). When the
 //! covariance has no correlation between translation `(p, v)` and rotation

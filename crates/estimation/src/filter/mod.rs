@@ -14,8 +14,13 @@
 //! * Start and batch window: the first `init_samples` are fitted by Gauss-Newton on the
 //!   model's flow; while a sample lies within `batch_window` of the first one, the fit is
 //!   redone (warm-started) over every accepted sample and replaces the EKF update.
-//! * Tether: after each update the pseudo-measurements `|a - anchor| - L = 0` and
-//!   `n . da/dt = 0` (noise `constraint_noise`, square-root form), then an exact projection.
+//! * Tether: the constraint `c(x) = (|a - anchor| - L, n . da/dt) = 0` is imposed exactly.
+//!   The covariance lives on its 10-dimensional tangent space `C dx = 0` (`P = T Sigma T^T`,
+//!   `Sigma` 10 x 10): propagation `F_r Sigma F_r^T` plus the process noise conditioned on
+//!   the constraint, the pose update on `Sigma`, the state projected onto the constraint
+//!   (module `tether`); no pseudo-measurements. The initial fit's covariance is conditioned
+//!   on the constraint once (a noiseless measurement). The model is a rigid rod: a slack
+//!   rope is a model mismatch, seen as gated outliers and re-initialisations.
 //! * Split fast path: while the covariance has exactly zero blocks between `(p, v)` and
 //!   `(theta, omega)` and the model does not couple them (free flight, drag, the conveyor
 //!   above the belt), the propagation and the update run on the two 6 x 6 halves; the
@@ -764,7 +769,7 @@ mod tests {
             throw,
         );
         assert_matches_reference(ekf, &meas, true);
-        // The tether: coupled, plus pseudo-measurements and projection.
+        // The tether: coupled, on the constraint's tangent space, plus the projection.
         let tether = Tether::default();
         // Hanging 20 deg off the vertical, tether along the body's -z axis.
         let orientation = UnitQuaternion::from_euler_angles(-(20.0f64).to_radians(), 0.0, 0.0);

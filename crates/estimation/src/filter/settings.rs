@@ -44,7 +44,8 @@ pub struct EkfSettings {
     pub init_covariance_scale: f64,
     /// Largest integration step of the process model (s). Default 0.004.
     pub max_step: f64,
-    /// Standard deviation of the tether pseudo-measurements (m and m/s). Default 1e-5.
+    /// Standard deviation of the tether residuals (m and m/s) in the initial Gauss-Newton
+    /// fit. Default 1e-5. (The EKF itself imposes the constraint exactly.)
     pub constraint_noise: f64,
     /// A gap between measurements longer than this (s) starts a new track: the estimate is
     /// dropped and the measurement begins a new initial fit (the object was out of view).
