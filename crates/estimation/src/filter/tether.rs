@@ -18,13 +18,17 @@
 //!   constraint; it is conditioned on `C(x') dx = 0`:
 //!   `Q_c = Q - Q C^T (C Q C^T)^-1 C Q`, which together equals conditioning
 //!   `F P F^T + Q` on the constraint.
+//!   One integration step (the 250 Hz case) forms `F_r = S J_p Phi T` directly from the
+//!   step's `Phi = I + hA + (hA)^2 / 2` and the projection's position and velocity rows.
 //! * Pose update on `Sigma` with `H_r = H T` (five unit rows and the row of `dp_k`).
-//! * The corrected state is projected onto the constraint; the covariance follows the
-//!   projection's Jacobian `J_p` at the corrected point, `P <- J_p P J_p^T`, again on the
-//!   10 x 10 block (`J_r = S J_p T`, six unit rows).
+//! * The corrected state is projected onto the constraint and `Sigma` carried over: the
+//!   kept coordinates unchanged, the eliminated ones re-derived from the constraint at the
+//!   new state (`P <- Pi P Pi^T`, `Pi = I - E (C E)^-1 C` with `E` selecting `dp_k, dv_k`:
+//!   the oblique projection onto the new tangent space; like the usual EKF, the covariance
+//!   is not transported through the correction otherwise).
 //!
 //! Every step equals the dense 12 x 12 computation (conditioning with zero noise, Joseph
-//! form) up to round-off (`filter::tests`). The model is a rigid rod (bilateral): a slack
+//! form, `Pi`) up to round-off (`filter::tests`). The model is a rigid rod (bilateral): a slack
 //! rope is not modelled (see the crate's limitations); a body whose rope goes slack
 //! produces large innovations, which the gate rejects, and after `max_consecutive_outliers`
 //! the filter re-initialises from the rejected samples.
@@ -509,5 +513,23 @@ mod tests {
             bad[(1, j)] = 0.0;
         }
         assert!(TangentBasis::new(&bad, axis).is_none());
+        // The conditioned process noise equals the dense formula on the kept block.
+        let q = ProcessNoise {
+            diagonal: std::array::from_fn(|a| 1e-3 * (1.0 + a as f64)),
+            coupling: std::array::from_fn(|a| 2e-4 * (1.0 + (a % 6) as f64)),
+        };
+        let q_full = Covariance::from_fn(|i, j| match (i == j, (i + 6) % 12 == j) {
+            (true, _) => q.diagonal[i],
+            (_, true) => q.coupling[i],
+            _ => 0.0,
+        });
+        let g = c * q_full * c.transpose();
+        let dense = q_full
+            - q_full * c.transpose() * g.try_inverse().unwrap_or_else(SMatrix::zeros) * c * q_full;
+        let Some(got) = basis.conditioned_noise(&q, &c) else {
+            panic!("C Q C^T singular");
+        };
+        assert!((got - basis.gather(&dense)).abs().max() < 1e-15);
+        assert_eq!(got, got.transpose());
     }
 }
