@@ -226,35 +226,34 @@ impl Dynamics {
         };
         let w = mid.angular_velocity.cross_matrix();
         let id = Matrix3::identity();
-        let z = Matrix3::zeros();
-        let rows_a = [
-            [z, z, id, z],
-            [z, w, z, id],
-            [a0, a1, a2, a3],
-            [b0, b1, b2, b3],
-        ];
-        let sq = [
-            [a0, a1, a2, a3],
-            [b0, w * w + b1, b2, w + b3],
-            [
-                a2 * a0 + a3 * b0,
-                a1 * w + a2 * a1 + a3 * b1,
-                a0 + a2 * a2 + a3 * b2,
-                a1 + a2 * a3 + a3 * b3,
-            ],
-            [
-                b2 * a0 + b3 * b0,
-                b1 * w + b2 * a1 + b3 * b1,
-                b0 + b2 * a2 + b3 * b2,
-                b1 + b2 * a3 + b3 * b3,
-            ],
-        ];
         let h2 = 0.5 * h * h;
-        let mut f = Covariance::identity();
-        for (i, (row_a, row_sq)) in rows_a.iter().zip(&sq).enumerate() {
-            for (k, (ak, sk)) in row_a.iter().zip(row_sq).enumerate() {
-                let mut view = f.fixed_view_mut::<3, 3>(3 * i, 3 * k);
-                view += ak * h + sk * h2;
+        let hi = id * h;
+        // I + h A + h^2/2 A^2 block by block (A's zero and identity blocks written out).
+        let phi = [
+            [id + a0 * h2, a1 * h2, hi + a2 * h2, a3 * h2],
+            [
+                b0 * h2,
+                id + w * h + (w * w + b1) * h2,
+                b2 * h2,
+                hi + (w + b3) * h2,
+            ],
+            [
+                a0 * h + (a2 * a0 + a3 * b0) * h2,
+                a1 * h + (a1 * w + a2 * a1 + a3 * b1) * h2,
+                id + a2 * h + (a0 + a2 * a2 + a3 * b2) * h2,
+                a3 * h + (a1 + a2 * a3 + a3 * b3) * h2,
+            ],
+            [
+                b0 * h + (b2 * a0 + b3 * b0) * h2,
+                b1 * h + (b1 * w + b2 * a1 + b3 * b1) * h2,
+                b2 * h + (b0 + b2 * a2 + b3 * b2) * h2,
+                id + b3 * h + (b1 + b2 * a3 + b3 * b3) * h2,
+            ],
+        ];
+        let mut f = Covariance::zeros();
+        for (i, row) in phi.iter().enumerate() {
+            for (k, block) in row.iter().enumerate() {
+                f.fixed_view_mut::<3, 3>(3 * i, 3 * k).copy_from(block);
             }
         }
         f
