@@ -194,6 +194,66 @@ pub(crate) fn shifted_guess(
             }
         }
     }
+    move_contact_states(&mut x, layout, previous, params);
     set_parameters(&mut x, layout, params);
     x
+}
+
+/// Moves the previous contact-phase object states with the change of the predicted
+/// state at contact (positions and velocities are world-frame, the angular velocity
+/// body-frame; the attitude is relative to the contact rotation, so it stays): a
+/// prediction that moved by `Δp`, `Δv` moves the knot at `τ` after contact by
+/// `Δp + Δv τ`. Without this the new contact state and the old first knots disagree
+/// by the whole change, which the dynamics rows divide by a ~10 ms step (a 1 cm
+/// change of prediction is a 0.8 violation, and a warm start that has to undo it).
+fn move_contact_states(x: &mut [f64], layout: &Layout, previous: &[f64], params: &[f64]) {
+    let delta = |at: usize| -> Vector3<f64> {
+        let old = previous
+            .get(layout.params + at..layout.params + at + 3)
+            .map_or(Vector3::zeros(), Vector3::from_column_slice);
+        let new = params
+            .get(at..at + 3)
+            .map_or(old, Vector3::from_column_slice);
+        new - old
+    };
+    let (dp, dv, dw) = (
+        delta(super::layout::param::POS),
+        delta(super::layout::param::VEL),
+        delta(super::layout::param::OMEGA),
+    );
+    let dt_of = |j: usize| {
+        let phase = layout.phase_of(j);
+        layout
+            .dt
+            .get(phase)
+            .and_then(|&i| previous.get(i))
+            .copied()
+            .unwrap_or(0.0)
+    };
+    let mut tau = 0.0;
+    for j in 1..=layout.nc {
+        tau += dt_of(j - 1);
+        let shift = dp + dv * tau;
+        let (at, omega_at, velocity_at) = if j == layout.nc {
+            (layout.final_pose, layout.final_pose + 6, None)
+        } else {
+            let Some(&at) = layout.state.get(j - 1) else {
+                continue;
+            };
+            (at, at + 9, Some(at + 6))
+        };
+        add_to(x, at, &shift);
+        if let Some(v) = velocity_at {
+            add_to(x, v, &dv);
+        }
+        add_to(x, omega_at, &dw);
+    }
+}
+
+fn add_to(x: &mut [f64], at: usize, v: &Vector3<f64>) {
+    if let Some(slots) = x.get_mut(at..at + 3) {
+        for (slot, d) in slots.iter_mut().zip(v.iter()) {
+            *slot += d;
+        }
+    }
 }

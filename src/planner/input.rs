@@ -45,12 +45,15 @@ fn finite3(v: &Vector3<f64>) -> bool {
 }
 
 fn tangents(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-    let axis = if n.x.abs() <= n.y.abs() && n.x.abs() <= n.z.abs() {
-        Vector3::x()
-    } else if n.y.abs() <= n.z.abs() {
-        Vector3::y()
-    } else {
+    // The reference axis must not depend on round-off: the friction-force variables
+    // are components in (t1, t2), so a basis that turned by 90° between two plans (as
+    // "the axis least aligned with n" does when n ≈ ±x and n.y, n.z are both noise)
+    // would make the previous plan's forces a poor warm start. Body z unless the
+    // normal is within 26° of it; the switch is far from every face normal of a box.
+    let axis = if n.z.abs() <= 0.9 {
         Vector3::z()
+    } else {
+        Vector3::x()
     };
     let t1 = n.cross(&axis).normalize();
     (t1, n.cross(&t1))
@@ -331,11 +334,25 @@ mod tests {
             Vector3::x(),
             -Vector3::y(),
             Vector3::new(0.3, -0.5, 0.8).normalize(),
+            Vector3::z(),
+            -Vector3::z(),
         ] {
             let (t1, t2) = tangents(&n);
             assert!(t1.dot(&n).abs() < 1e-14 && t2.dot(&n).abs() < 1e-14);
             assert!((t1.norm() - 1.0).abs() < 1e-14 && t1.dot(&t2).abs() < 1e-14);
             assert!((t1.cross(&t2) - n).norm() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn tangent_basis_does_not_jump_with_noise_on_a_face_normal() {
+        // n ≈ −x with noise in y and z of either order of magnitude.
+        let base = tangents(&-Vector3::x());
+        for (dy, dz) in [(1e-6, 2e-6), (2e-6, 1e-6), (-3e-3, 1e-4), (1e-4, -3e-3)] {
+            let n = Vector3::new(-1.0, dy, dz).normalize();
+            let (t1, t2) = tangents(&n);
+            assert!((t1 - base.0).norm() < 1e-2, "{t1:?} vs {:?}", base.0);
+            assert!((t2 - base.1).norm() < 1e-2);
         }
     }
 
