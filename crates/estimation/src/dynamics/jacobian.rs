@@ -35,12 +35,12 @@ use crate::state::{block, Covariance, ErrorVector, RigidBodyState};
 
 /// Longest step (s) whose Jacobian is `exp(h A(x_mid))`; longer steps use RK4 on the
 /// variational equation.
-const SHORT_STEP: f64 = 0.01;
+pub(crate) const SHORT_STEP: f64 = 0.01;
 
 /// A 3 x 12 block of rows of an error-state Jacobian.
 type Rows3 = SMatrix<f64, 3, 12>;
-/// One row of an error-state Jacobian.
-type Row = SMatrix<f64, 1, 12>;
+/// Four 3 x 3 blocks of rows of an error-state Jacobian over `(p, theta, v, omega)`.
+type Blocks = [Matrix3<f64>; 4];
 
 /// `[0 .. M .. 0]`: `m` placed in the columns of the error block starting at `col`.
 fn rows_at(col: usize, m: &Matrix3<f64>) -> Rows3 {
@@ -102,6 +102,70 @@ pub(crate) struct SplitJacobian {
     pub rotational: Matrix6,
 }
 
+/// The position and velocity rows of the tether projection's Jacobian (3 x 12 each; the
+/// other rows are the identity's).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ProjectionRows {
+    /// Rows of `dp'`.
+    pub position: Rows3,
+    /// Rows of `dv'`.
+    pub velocity: Rows3,
+}
+
+/// The attachment point's geometry at a state.
+struct TetherGeometry {
+    /// World lever `r = R a_b` (m).
+    rw: Vector3<f64>,
+    /// `d = p + r - anchor` (m).
+    d: Vector3<f64>,
+    /// `n = d / |d|`.
+    n: Vector3<f64>,
+    /// Attachment-point velocity `da/dt = v + omega x r` (m/s).
+    a_dot: Vector3<f64>,
+    /// `n . da/dt` (m/s).
+    rate: f64,
+    omega: Vector3<f64>,
+}
+
+impl TetherGeometry {
+    fn new(t: &Tether, s: &RigidBodyState) -> Self {
+        let rw = s.orientation * t.attachment;
+        let d = s.position + rw - t.anchor;
+        let n = d / d.norm().max(1e-12);
+        let a_dot = s.linear_velocity + s.angular_velocity.cross(&rw);
+        Self {
+            rw,
+            d,
+            n,
+            a_dot,
+            rate: n.dot(&a_dot),
+            omega: s.angular_velocity,
+        }
+    }
+
+    /// `C = d(|d| - L, n . da/dt)/dx` in closed form: with `dd = dp + dtheta x r`,
+    /// `dn = (I - n n^T) dd / |d|` and `d(da/dt) = dv + domega x r + omega x (dtheta x r)`,
+    /// `C = [[n, r x n, 0, 0], [g, r x g + r x (n x omega), n, r x n]]` for
+    /// `g = (I - n n^T) da/dt / |d|`.
+    fn constraint_jacobian(&self) -> SMatrix<f64, 2, 12> {
+        let len = self.d.norm().max(1e-12);
+        let n = &self.n;
+        let g = (self.a_dot - n * self.rate) / len;
+        let rxn = self.rw.cross(n);
+        let mut c = SMatrix::<f64, 2, 12>::zeros();
+        let row_theta = self.rw.cross(&g) + self.rw.cross(&n.cross(&self.omega));
+        for i in 0..3 {
+            c[(0, block::POSITION + i)] = n[i];
+            c[(0, block::ORIENTATION + i)] = rxn[i];
+            c[(1, block::POSITION + i)] = g[i];
+            c[(1, block::ORIENTATION + i)] = row_theta[i];
+            c[(1, block::LINEAR_VELOCITY + i)] = n[i];
+            c[(1, block::ANGULAR_VELOCITY + i)] = rxn[i];
+        }
+        c
+    }
+}
+
 /// `[[a, b], [c, d]]` from 3 x 3 blocks.
 fn blocks6(a: &Matrix3<f64>, b: &Matrix3<f64>, c: &Matrix3<f64>, d: &Matrix3<f64>) -> Matrix6 {
     let mut m = Matrix6::zeros();
@@ -148,45 +212,48 @@ impl Dynamics {
     /// product.
     fn short_step_jacobian(&self, mid: &RigidBodyState, h: f64) -> Covariance {
         let r = *mid.orientation.to_rotation_matrix().matrix();
-        let (acc, alpha) = match &self.environment {
-            Environment::FreeFlight(f) => self.free_flight_rows(f, &r, mid),
-            Environment::Conveyor(_) => self.free_flight_rows(&FreeFlight::default(), &r, mid),
-            Environment::Tether(t) => self.tether_rows(t, &r, mid),
-        };
         let blocks = |m: &Rows3| [0, 1, 2, 3].map(|k| m.fixed_view::<3, 3>(0, 3 * k).into_owned());
-        let [a0, a1, a2, a3] = blocks(&acc);
-        let [b0, b1, b2, b3] = blocks(&alpha);
+        let ([a0, a1, a2, a3], [b0, b1, b2, b3]) = match &self.environment {
+            Environment::Tether(t) => self.tether_blocks(t, &r, mid),
+            Environment::FreeFlight(f) => {
+                let (acc, alpha) = self.free_flight_rows(f, &r, mid);
+                (blocks(&acc), blocks(&alpha))
+            }
+            Environment::Conveyor(_) => {
+                let (acc, alpha) = self.free_flight_rows(&FreeFlight::default(), &r, mid);
+                (blocks(&acc), blocks(&alpha))
+            }
+        };
         let w = mid.angular_velocity.cross_matrix();
         let id = Matrix3::identity();
-        let z = Matrix3::zeros();
-        let rows_a = [
-            [z, z, id, z],
-            [z, w, z, id],
-            [a0, a1, a2, a3],
-            [b0, b1, b2, b3],
-        ];
-        let sq = [
-            [a0, a1, a2, a3],
-            [b0, w * w + b1, b2, w + b3],
-            [
-                a2 * a0 + a3 * b0,
-                a1 * w + a2 * a1 + a3 * b1,
-                a0 + a2 * a2 + a3 * b2,
-                a1 + a2 * a3 + a3 * b3,
-            ],
-            [
-                b2 * a0 + b3 * b0,
-                b1 * w + b2 * a1 + b3 * b1,
-                b0 + b2 * a2 + b3 * b2,
-                b1 + b2 * a3 + b3 * b3,
-            ],
-        ];
         let h2 = 0.5 * h * h;
-        let mut f = Covariance::identity();
-        for (i, (row_a, row_sq)) in rows_a.iter().zip(&sq).enumerate() {
-            for (k, (ak, sk)) in row_a.iter().zip(row_sq).enumerate() {
-                let mut view = f.fixed_view_mut::<3, 3>(3 * i, 3 * k);
-                view += ak * h + sk * h2;
+        let hi = id * h;
+        // I + h A + h^2/2 A^2 block by block (A's zero and identity blocks written out).
+        let phi = [
+            [id + a0 * h2, a1 * h2, hi + a2 * h2, a3 * h2],
+            [
+                b0 * h2,
+                id + w * h + (w * w + b1) * h2,
+                b2 * h2,
+                hi + (w + b3) * h2,
+            ],
+            [
+                a0 * h + (a2 * a0 + a3 * b0) * h2,
+                a1 * h + (a1 * w + a2 * a1 + a3 * b1) * h2,
+                id + a2 * h + (a0 + a2 * a2 + a3 * b2) * h2,
+                a3 * h + (a1 + a2 * a3 + a3 * b3) * h2,
+            ],
+            [
+                b0 * h + (b2 * a0 + b3 * b0) * h2,
+                b1 * h + (b1 * w + b2 * a1 + b3 * b1) * h2,
+                b2 * h + (b0 + b2 * a2 + b3 * b2) * h2,
+                id + b3 * h + (b1 + b2 * a3 + b3 * b3) * h2,
+            ],
+        ];
+        let mut f = Covariance::zeros();
+        for (i, row) in phi.iter().enumerate() {
+            for (k, block) in row.iter().enumerate() {
+                f.fixed_view_mut::<3, 3>(3 * i, 3 * k).copy_from(block);
             }
         }
         f
@@ -213,8 +280,22 @@ impl Dynamics {
         )
     }
 
-    /// Chain rule through [`Dynamics::tether_accelerations`](super::Dynamics).
+    /// Chain rule through [`Dynamics::tether_accelerations`](super::Dynamics), as rows.
     fn tether_rows(&self, t: &Tether, r: &Matrix3<f64>, s: &RigidBodyState) -> (Rows3, Rows3) {
+        let (acc, alpha) = self.tether_blocks(t, r, s);
+        let mut rows = (Rows3::zeros(), Rows3::zeros());
+        for k in 0..4 {
+            rows.0.fixed_view_mut::<3, 3>(0, 3 * k).copy_from(&acc[k]);
+            rows.1.fixed_view_mut::<3, 3>(0, 3 * k).copy_from(&alpha[k]);
+        }
+        rows
+    }
+
+    /// The tether's rows of `A` (`d acc / dx`, `d alpha / dx`) as 3 x 3 blocks over the
+    /// columns `(p, theta, v, omega)`: the chain rule through the tension
+    /// `lambda = b / k` term by term, on the blocks that are not zero (the direction `n`,
+    /// length, lever and `k` depend on `(p, theta)` only).
+    fn tether_blocks(&self, t: &Tether, r: &Matrix3<f64>, s: &RigidBodyState) -> (Blocks, Blocks) {
         let (p, v, w) = (&s.position, &s.linear_velocity, &s.angular_velocity);
         let m = self.body.mass;
         let g = &self.body.gravity;
@@ -224,79 +305,130 @@ impl Dynamics {
         let len = d.norm().max(1e-12);
         let n = d / len;
         let a_dot = v + w.cross(&rw);
-        let (alpha0, da0_theta, da0_omega) = euler_terms(self.body.inertia.as_ref(), r, w);
+        let (alpha0, a0_theta, a0_omega) = euler_terms(self.body.inertia.as_ref(), r, w);
         let rxn = rw.cross(&n);
-
-        let sel_theta = rows_at(block::ORIENTATION, &id);
-        let sel_omega = rows_at(block::ANGULAR_VELOCITY, &id);
-        let j_rw = rows_at(block::ORIENTATION, &-rw.cross_matrix());
-        let j_d = rows_at(block::POSITION, &id) + j_rw;
-        let j_n = (id - n * n.transpose()) / len * j_d;
-        let j_len = n.transpose() * j_d;
-        let j_a = rows_at(
-            block::ORIENTATION,
-            &(w.cross_matrix() * j_rw.fixed_view::<3, 3>(0, block::ORIENTATION)),
-        ) + rows_at(block::LINEAR_VELOCITY, &id)
-            + rows_at(block::ANGULAR_VELOCITY, &-rw.cross_matrix());
-        let j_alpha0 =
-            rows_at(block::ORIENTATION, &da0_theta) + rows_at(block::ANGULAR_VELOCITY, &da0_omega);
-        let j_rxn = rw.cross_matrix() * j_n - n.cross_matrix() * j_rw;
-
-        let (k, y, j_k, j_y) = match &self.body.inertia {
+        let rx = rw.cross_matrix();
+        // d n = np dp + nt dtheta; d(da/dt)/dtheta = -[omega]x [r]x.
+        let np = (id - n * n.transpose()) / len;
+        let nt = -(np * rx);
+        let at = -(w.cross_matrix() * rx);
+        // d(r x n) = xp dp + xt dtheta.
+        let xp = rx * np;
+        let xt = rx * nt + n.cross_matrix() * rx;
+        let (k, y, yp, yt, kp, kt) = match &self.body.inertia {
             Some((_, inv)) => {
                 let inv_w = r * inv * r.transpose();
                 let y = inv_w * rxn;
-                let j_y =
-                    (inv_w * rxn.cross_matrix() - y.cross_matrix()) * sel_theta + inv_w * j_rxn;
-                let j_k = (y.transpose() * j_rxn + y.cross(&rxn).transpose() * sel_theta) * 2.0;
-                (1.0 / m + rxn.dot(&y), y, j_k, j_y)
+                let yp = inv_w * xp;
+                let yt = inv_w * (xt + rxn.cross_matrix()) - y.cross_matrix();
+                let kp = xp.tr_mul(&y) * 2.0;
+                let kt = (xt.tr_mul(&y) + y.cross(&rxn)) * 2.0;
+                (1.0 / m + rxn.dot(&y), y, yp, yt, kp, kt)
             }
-            None => (1.0 / m, Vector3::zeros(), Row::zeros(), Rows3::zeros()),
+            None => {
+                let z = Matrix3::zeros();
+                (
+                    1.0 / m,
+                    Vector3::zeros(),
+                    z,
+                    z,
+                    Vector3::zeros(),
+                    Vector3::zeros(),
+                )
+            }
         };
-
         let c = w.cross(&rw);
         let e = w.cross(&c);
         let nxw = n.cross(w);
-        let b = n.dot(g) + n.dot(&alpha0.cross(&rw)) + n.dot(&e) + a_dot.norm_squared() / len;
-        let j_b = (g + alpha0.cross(&rw) + e).transpose() * j_n
-            + rxn.transpose() * j_alpha0
-            + n.cross(&alpha0).transpose() * j_rw
-            + (c.cross(&n) + rw.cross(&nxw)).transpose() * sel_omega
-            + nxw.cross(w).transpose() * j_rw
-            + a_dot.transpose() * j_a * (2.0 / len)
-            - j_len * (a_dot.norm_squared() / (len * len));
+        let a2 = a_dot.norm_squared();
+        let b = n.dot(g) + n.dot(&alpha0.cross(&rw)) + n.dot(&e) + a2 / len;
+        let u = g + alpha0.cross(&rw) + e;
+        let q2 = a2 / (len * len);
+        let two = 2.0 / len;
+        // The gradient of b by blocks.
+        let bp = np * u - n * q2;
+        let bt = nt.tr_mul(&u)
+            + a0_theta.tr_mul(&rxn)
+            + rw.cross(&(n.cross(&alpha0) + nxw.cross(w)))
+            + at.tr_mul(&a_dot) * two
+            - rxn * q2;
+        let bv = a_dot * two;
+        let bw = a0_omega.tr_mul(&rxn) + c.cross(&n) + rw.cross(&nxw) + rw.cross(&a_dot) * two;
         let lambda = b / k;
-        let j_lambda = (j_b - j_k * lambda) / k;
-        let j_acc = -(j_n * lambda + n * j_lambda) / m;
-        let j_alpha = j_alpha0 - j_y * lambda - y * j_lambda;
-        (j_acc, j_alpha)
+        let jl = [
+            (bp - kp * lambda) / k,
+            (bt - kt * lambda) / k,
+            bv / k,
+            bw / k,
+        ];
+        let outer = |a: &Vector3<f64>, b: &Vector3<f64>| a * b.transpose();
+        let inv_m = 1.0 / m;
+        let acc = [
+            -(np * lambda + outer(&n, &jl[0])) * inv_m,
+            -(nt * lambda + outer(&n, &jl[1])) * inv_m,
+            -outer(&n, &jl[2]) * inv_m,
+            -outer(&n, &jl[3]) * inv_m,
+        ];
+        let alpha = [
+            -(yp * lambda + outer(&y, &jl[0])),
+            a0_theta - yt * lambda - outer(&y, &jl[1]),
+            -outer(&y, &jl[2]),
+            a0_omega - outer(&y, &jl[3]),
+        ];
+        (acc, alpha)
     }
 
     /// Jacobian of [`Dynamics::project`] at `s` (identity without a tether).
+    #[cfg(test)]
     pub(crate) fn projection_jacobian(&self, s: &RigidBodyState) -> Covariance {
         let mut out = Covariance::identity();
-        let Environment::Tether(t) = &self.environment else {
-            return out;
-        };
-        let id = Matrix3::identity();
-        let rw = s.orientation * t.attachment;
-        let d = s.position + rw - t.anchor;
-        let len = d.norm();
-        if len < 1e-12 {
-            return out;
+        if let Some(rows) = self.projection_rows(s) {
+            out.fixed_view_mut::<3, 12>(block::POSITION, 0)
+                .copy_from(&rows.position);
+            out.fixed_view_mut::<3, 12>(block::LINEAR_VELOCITY, 0)
+                .copy_from(&rows.velocity);
         }
-        let n = d / len;
-        let a_dot = s.linear_velocity + s.angular_velocity.cross(&rw);
-        let (j_n, j_len, j_a) = self.attachment_rows(t, s);
-        let j_p = rows_at(block::POSITION, &id) + j_n * (t.length - len) - n * j_len;
-        let j_v = rows_at(block::LINEAR_VELOCITY, &id)
-            - j_n * n.dot(&a_dot)
-            - n * (a_dot.transpose() * j_n + n.transpose() * j_a);
-        out.fixed_view_mut::<3, 12>(block::POSITION, 0)
-            .copy_from(&j_p);
-        out.fixed_view_mut::<3, 12>(block::LINEAR_VELOCITY, 0)
-            .copy_from(&j_v);
         out
+    }
+
+    /// The rows of [`Dynamics::projection_jacobian`] that differ from the identity's
+    /// (position and velocity); `None` without a tether or with the attachment point on the
+    /// anchor. With `d = p + r - anchor`, `n = d / |d|`, `beta = (L - |d|) / |d|`,
+    /// `Pi = beta I - (1 + beta) n n^T`, `dd = dp + dtheta x r`, `s = n . da/dt` and `C_1` the
+    /// velocity row of [`Dynamics::constraint_jacobian`]:
+    /// `dp' = dp + Pi dd`, `dv' = dv - s (I - n n^T) dd / |d| - n C_1 dx`.
+    pub(crate) fn projection_rows(&self, s: &RigidBodyState) -> Option<ProjectionRows> {
+        let Environment::Tether(t) = &self.environment else {
+            return None;
+        };
+        let geometry = TetherGeometry::new(t, s);
+        let len = geometry.d.norm();
+        if len < 1e-12 {
+            return None;
+        }
+        let c = geometry.constraint_jacobian();
+        let n = geometry.n;
+        let nn = n * n.transpose();
+        let beta = (t.length - len) / len;
+        let pi = Matrix3::identity() * beta - nn * (1.0 + beta);
+        // dd/dtheta = -[r]x.
+        let minus_rx = -geometry.rw.cross_matrix();
+        let mut position = Rows3::zeros();
+        position
+            .fixed_view_mut::<3, 3>(0, block::POSITION)
+            .copy_from(&(Matrix3::identity() + pi));
+        position
+            .fixed_view_mut::<3, 3>(0, block::ORIENTATION)
+            .copy_from(&(pi * minus_rx));
+        let tangential = (Matrix3::identity() - nn) * (-geometry.rate / len);
+        let mut velocity = -(n * c.row(1));
+        let mut vp = velocity.fixed_view_mut::<3, 3>(0, block::POSITION);
+        vp += tangential;
+        let mut vt = velocity.fixed_view_mut::<3, 3>(0, block::ORIENTATION);
+        vt += tangential * minus_rx;
+        let mut vv = velocity.fixed_view_mut::<3, 3>(0, block::LINEAR_VELOCITY);
+        vv += Matrix3::identity();
+        Some(ProjectionRows { position, velocity })
     }
 
     /// Jacobian of [`Dynamics::constraint_residual`] at `s` (`None` without a tether).
@@ -304,36 +436,7 @@ impl Dynamics {
         let Environment::Tether(t) = &self.environment else {
             return None;
         };
-        let rw = s.orientation * t.attachment;
-        let d = s.position + rw - t.anchor;
-        let len = d.norm().max(1e-12);
-        let n = d / len;
-        let a_dot = s.linear_velocity + s.angular_velocity.cross(&rw);
-        let (j_n, j_len, j_a) = self.attachment_rows(t, s);
-        let mut out = SMatrix::<f64, 2, 12>::zeros();
-        out.fixed_view_mut::<1, 12>(0, 0).copy_from(&j_len);
-        out.fixed_view_mut::<1, 12>(1, 0)
-            .copy_from(&(a_dot.transpose() * j_n + n.transpose() * j_a));
-        Some(out)
-    }
-
-    /// Jacobians of the tether direction `n`, length `|d|` and attachment-point velocity.
-    fn attachment_rows(&self, t: &Tether, s: &RigidBodyState) -> (Rows3, Row, Rows3) {
-        let id = Matrix3::identity();
-        let rw = s.orientation * t.attachment;
-        let d = s.position + rw - t.anchor;
-        let len = d.norm().max(1e-12);
-        let n = d / len;
-        let minus_rw = -rw.cross_matrix();
-        let j_d = rows_at(block::POSITION, &id) + rows_at(block::ORIENTATION, &minus_rw);
-        let j_n = (id - n * n.transpose()) / len * j_d;
-        let j_len = n.transpose() * j_d;
-        let j_a = rows_at(
-            block::ORIENTATION,
-            &(s.angular_velocity.cross_matrix() * minus_rw),
-        ) + rows_at(block::LINEAR_VELOCITY, &id)
-            + rows_at(block::ANGULAR_VELOCITY, &minus_rw);
-        (j_n, j_len, j_a)
+        Some(TetherGeometry::new(t, s).constraint_jacobian())
     }
 
     /// The state after `dt` (as [`Dynamics::flow`]) and the error-state Jacobian of that
@@ -455,13 +558,14 @@ impl Dynamics {
             }
             Environment::Tether(_) => {
                 let (raw, f) = self.smooth_step_with_jacobian(s, h);
-                let jp = self.projection_jacobian(&raw);
                 // The projection changes only the position and velocity rows (its attitude
-                // rows are the identity's), so only those rows of jp f differ from f.
+                // rows are the identity's), so only those rows of J_p f differ from f.
                 let mut jf = f;
-                for row in [block::POSITION, block::LINEAR_VELOCITY] {
-                    let rows: Rows3 = jp.fixed_rows::<3>(row) * f;
-                    jf.fixed_rows_mut::<3>(row).copy_from(&rows);
+                if let Some(rows) = self.projection_rows(&raw) {
+                    jf.fixed_rows_mut::<3>(block::POSITION)
+                        .copy_from(&(rows.position * f));
+                    jf.fixed_rows_mut::<3>(block::LINEAR_VELOCITY)
+                        .copy_from(&(rows.velocity * f));
                 }
                 (self.project(&raw), jf)
             }
@@ -472,7 +576,7 @@ impl Dynamics {
     /// One RK4 step of the smooth model (no projection) and its Jacobian: `exp(h A)` at the
     /// midpoint for short steps (`h <= SHORT_STEP`, the EKF's measurement period), RK4 on the
     /// variational equation with the stage states for longer ones (local error `O(h^5)`).
-    fn smooth_step_with_jacobian(
+    pub(crate) fn smooth_step_with_jacobian(
         &self,
         s: &RigidBodyState,
         h: f64,

@@ -1,0 +1,535 @@
+//! The tether-aware filter step on the constraint's 10-dimensional tangent space.
+//!
+//! A taut tether imposes `c(x) = (|a - anchor| - L, n . da/dt) = 0`, so the error state of a
+//! state on the constraint lies in the tangent space `C dx = 0` (`C = dc/dx`, 2 x 12): ten
+//! degrees of freedom, not twelve. The filter carries the covariance there exactly (a
+//! perfect constraint, no pseudo-measurement noise):
+//!
+//! * Coordinates: with `k` the axis along which the tether direction `n` is largest
+//!   (`|n_k| >= 1/sqrt(3)`), the errors `dp_k` and `dv_k` are eliminated: `dx = T delta`,
+//!   `delta` the other ten error coordinates and the two eliminated ones
+//!   `(dp_k, dv_k) = -C_d^-1 C_kept delta` (`C_d`, the 2 x 2 block of `C` on them, is
+//!   `[[n_k, 0], [., n_k]]`, so `det C_d = n_k^2 >= 1/3`). The covariance is
+//!   `P = T Sigma T^T`; `Sigma` is simply the kept 10 x 10 block of `P`.
+//! * Propagation: the flow Jacobian `F` (including the projection's Jacobian) maps the
+//!   tangent space at `x` into the one at `x'` (`C(x') F = 0`, because the projection lands
+//!   on the constraint), so `F P F^T = T' F_r Sigma F_r^T T'^T` with `F_r = S F T` (`S` picks
+//!   the kept rows): a 10 x 10 congruence. The white process noise `Q` does not respect the
+//!   constraint; it is conditioned on `C(x') dx = 0`:
+//!   `Q_c = Q - Q C^T (C Q C^T)^-1 C Q`, which together equals conditioning
+//!   `F P F^T + Q` on the constraint.
+//!   One integration step (the 250 Hz case) forms `F_r = S J_p Phi T` directly from the
+//!   step's `Phi = I + hA + (hA)^2 / 2` and the projection's position and velocity rows.
+//! * Pose update on `Sigma` with `H_r = H T` (five unit rows and the row of `dp_k`).
+//! * The corrected state is projected onto the constraint and `Sigma` carried over: the
+//!   kept coordinates unchanged, the eliminated ones re-derived from the constraint at the
+//!   new state (`P <- Pi P Pi^T`, `Pi = I - E (C E)^-1 C` with `E` selecting `dp_k, dv_k`:
+//!   the oblique projection onto the new tangent space; like the usual EKF, the covariance
+//!   is not transported through the correction otherwise).
+//!
+//! Every step equals the dense 12 x 12 computation (conditioning with zero noise, Joseph
+//! form, `Pi`) up to round-off (`filter::tests`). The model is a rigid rod (bilateral): a slack
+//! rope is not modelled (see the crate's limitations); a body whose rope goes slack
+//! produces large innovations, which the gate rejects, and after `max_consecutive_outliers`
+//! the filter re-initialises from the rejected samples.
+
+use nalgebra::SMatrix;
+
+use super::correction::Innovation;
+use super::settings::EkfSettings;
+use super::{pose_residual, Estimate};
+use crate::dynamics::{Dynamics, ProjectionRows, SHORT_STEP};
+use crate::error::{EstimationError, Result};
+use crate::measurement::ValidPose;
+use crate::sparse::{congruence_dense, Square};
+use crate::state::{block, Covariance, ErrorVector, RigidBodyState};
+
+/// Dimension of the constraint's tangent space.
+pub(super) const NT: usize = 10;
+
+/// A covariance on the tangent coordinates `delta`.
+pub(super) type Tangent = Square<NT>;
+
+/// The kept error coordinates when eliminating `dp_k`, `dv_k`, for `k = 0, 1, 2`.
+const KEPT: [[usize; NT]; 3] = [
+    [1, 2, 3, 4, 5, 7, 8, 9, 10, 11],
+    [0, 2, 3, 4, 5, 6, 8, 9, 10, 11],
+    [0, 1, 3, 4, 5, 6, 7, 9, 10, 11],
+];
+
+/// The two axes other than `k`, for `k = 0, 1, 2`.
+const KEPT_AXES: [[usize; 2]; 3] = [[1, 2], [0, 2], [0, 1]];
+
+/// Jacobian of the tether's constraint residuals (2 x 12).
+type ConstraintJacobian = SMatrix<f64, 2, 12>;
+
+/// The tangent space of the constraint at a state, in eliminated coordinates.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct TangentBasis {
+    axis: usize,
+    kept: [usize; NT],
+    /// Row `j` of `T` for the eliminated coordinate `dropped()[j]`.
+    eliminated: [[f64; NT]; 2],
+}
+
+impl TangentBasis {
+    /// The axis along which the tether direction (first three entries of `C`'s length row)
+    /// is largest.
+    pub(super) fn axis_of(c: &ConstraintJacobian) -> usize {
+        (0..3)
+            .max_by(|&a, &b| c[(0, a)].abs().total_cmp(&c[(0, b)].abs()))
+            .unwrap_or(2)
+    }
+
+    /// The basis eliminating `dp_axis` and `dv_axis`; `None` when they cannot be solved
+    /// for (never for a finite state on a tether of positive length).
+    pub(super) fn new(c: &ConstraintJacobian, axis: usize) -> Option<Self> {
+        let dropped = [block::POSITION + axis, block::LINEAR_VELOCITY + axis];
+        let kept = *KEPT.get(axis)?;
+        let (a, b) = (c[(0, dropped[0])], c[(0, dropped[1])]);
+        let (d, e) = (c[(1, dropped[0])], c[(1, dropped[1])]);
+        let det = a * e - b * d;
+        if !(det.abs() > 1e-6 && det.is_finite()) {
+            return None;
+        }
+        let inv = 1.0 / det;
+        let mut eliminated = [[0.0; NT]; 2];
+        for (col, &i) in kept.iter().enumerate() {
+            let (u0, u1) = (c[(0, i)], c[(1, i)]);
+            eliminated[0][col] = -(e * u0 - b * u1) * inv;
+            eliminated[1][col] = -(a * u1 - d * u0) * inv;
+        }
+        eliminated
+            .iter()
+            .flatten()
+            .all(|x| x.is_finite())
+            .then_some(Self {
+                axis,
+                kept,
+                eliminated,
+            })
+    }
+
+    /// The eliminated axis.
+    pub(super) fn axis(&self) -> usize {
+        self.axis
+    }
+
+    fn dropped(&self) -> [usize; 2] {
+        [
+            block::POSITION + self.axis,
+            block::LINEAR_VELOCITY + self.axis,
+        ]
+    }
+
+    /// `Sigma = S P S^T`, the kept block of `p` (the covariance of `delta` when `p` lies on
+    /// this tangent space).
+    pub(super) fn gather(&self, p: &Covariance) -> Tangent {
+        Tangent::from_fn(|i, j| p[(self.kept[i], self.kept[j])])
+    }
+
+    /// The error coordinates in the order kept, then eliminated.
+    fn order(&self) -> [usize; 12] {
+        let [d0, d1] = self.dropped();
+        std::array::from_fn(|i| {
+            self.kept
+                .get(i)
+                .copied()
+                .unwrap_or(if i == NT { d0 } else { d1 })
+        })
+    }
+
+    /// `P = T Sigma T^T` (exactly symmetric for a symmetric `sigma`). In the order kept,
+    /// eliminated: `[[Sigma, Sigma M^T], [M Sigma, M Sigma M^T]]` (`M`: the eliminated rows
+    /// of `T`), scattered to the error coordinates.
+    #[cfg(test)]
+    fn expand(&self, sigma: &Tangent) -> Covariance {
+        let mut p = Covariance::zeros();
+        self.expand_into(sigma, &mut p);
+        p
+    }
+
+    /// [`TangentBasis::expand`] into `p` (every entry written).
+    pub(super) fn expand_into(&self, sigma: &Tangent, p: &mut Covariance) {
+        // u_r = Sigma m_r: the cross-covariances of the eliminated coordinates.
+        let mut u = [[0.0; NT]; 2];
+        for (u_r, m_r) in u.iter_mut().zip(&self.eliminated) {
+            for (col, &m) in sigma.as_slice().chunks_exact(NT).zip(m_r) {
+                for (acc, s) in u_r.iter_mut().zip(col) {
+                    *acc += s * m;
+                }
+            }
+        }
+        let dot =
+            |a: &[f64; NT], b: &[f64; NT]| -> f64 { a.iter().zip(b).map(|(x, y)| x * y).sum() };
+        let (m0, m1) = (&self.eliminated[0], &self.eliminated[1]);
+        let cross = dot(m0, &u[1]);
+        let corner = [[dot(m0, &u[0]), cross], [cross, dot(m1, &u[1])]];
+        let order = self.order();
+        let out = p.as_mut_slice();
+        let mut put = |i: usize, j: usize, x: f64| {
+            if let Some(slot) = out.get_mut(12 * j + i) {
+                *slot = x;
+            }
+        };
+        for (j, col) in sigma.as_slice().chunks_exact(NT).enumerate() {
+            let cj = order[j];
+            for (&ci, &x) in order.iter().zip(col) {
+                put(ci, cj, x);
+            }
+            for (r, u_r) in u.iter().enumerate() {
+                put(order[NT + r], cj, u_r[j]);
+                put(cj, order[NT + r], u_r[j]);
+            }
+        }
+        for (r, row) in corner.iter().enumerate() {
+            for (q, &x) in row.iter().enumerate() {
+                put(order[NT + r], order[NT + q], x);
+            }
+        }
+    }
+
+    /// `S J_p M T` for a 12 x 12 map `m` (a flow Jacobian) from this tangent space into the
+    /// error space at a state whose basis eliminates the same axis, with `J_p` the tether
+    /// projection's Jacobian (identity but for the position and velocity rows `rows`;
+    /// `None`: the identity). Column by column: `g = (M T)[:, b]` is three columns of `m`;
+    /// the kept rows of `J_p g` are entries of `g` but for the four moved position and
+    /// velocity rows, read from `J_rows g` (all branch-free gathers).
+    pub(super) fn reduce(&self, m: &Covariance, rows: Option<&ProjectionRows>) -> Tangent {
+        let [d0, d1] = self.dropped();
+        // The moved rows: the kept position axes, then the kept velocity axes.
+        let axes = KEPT_AXES.get(self.axis).copied().unwrap_or([0, 1]);
+        // Columns of the stacked 4 x 12 moved rows of J_p.
+        let mut j_cols = [[0.0; 4]; 12];
+        if let Some(r) = rows {
+            for (c, col) in j_cols.iter_mut().enumerate() {
+                for (slot, &i) in axes.iter().enumerate() {
+                    col[slot] = r.position[(i, c)];
+                    col[2 + slot] = r.velocity[(i, c)];
+                }
+            }
+        }
+        // Where kept row a reads from in [g; J_rows g].
+        let source: [usize; NT] = std::array::from_fn(|a| {
+            let i = self.kept[a];
+            let slot = |axis: usize| usize::from(axes[1] == axis);
+            match (rows.is_some(), i) {
+                (true, 0..=2) => 12 + slot(i),
+                (true, 6..=8) => 14 + slot(i - 6),
+                _ => i,
+            }
+        });
+        let slice = m.as_slice();
+        let column = |k: usize| slice.get(12 * k..12 * k + 12).unwrap_or(&[]);
+        let (c0, c1) = (column(d0), column(d1));
+        let moves = rows.is_some();
+        let mut out = Tangent::zeros();
+        for (b, out_col) in out.as_mut_slice().chunks_exact_mut(NT).enumerate() {
+            let (m0, m1) = (self.eliminated[0][b], self.eliminated[1][b]);
+            let mut g = [0.0; 12];
+            for (((x, a), u), v) in g.iter_mut().zip(column(self.kept[b])).zip(c0).zip(c1) {
+                *x = a + u * m0 + v * m1;
+            }
+            let mut moved = [0.0; 4];
+            if moves {
+                for (gr, jc) in g.iter().zip(&j_cols) {
+                    for (acc, j) in moved.iter_mut().zip(jc) {
+                        *acc += j * gr;
+                    }
+                }
+            }
+            let mut ext = [0.0; 16];
+            ext[..12].copy_from_slice(&g);
+            ext[12..].copy_from_slice(&moved);
+            for (o, &src) in out_col.iter_mut().zip(&source) {
+                *o = ext.get(src).copied().unwrap_or(0.0);
+            }
+        }
+        out
+    }
+
+    /// `T delta`.
+    pub(super) fn tangent(&self, delta: &[f64; NT]) -> ErrorVector {
+        let mut dx = ErrorVector::zeros();
+        for (&i, d) in self.kept.iter().zip(delta) {
+            dx[i] = *d;
+        }
+        for (&i, m) in self.dropped().iter().zip(&self.eliminated) {
+            dx[i] = m.iter().zip(delta).map(|(a, b)| a * b).sum();
+        }
+        dx
+    }
+
+    /// `S Q_c S^T`: the process noise conditioned on `C dx = 0` (`c` at the predicted
+    /// state), on the kept coordinates; `None` if `C Q C^T` is singular. `Q` is given by its
+    /// diagonal `q.diagonal` and the entries `q.coupling[a] = Q[a, partner(a)]` with
+    /// `partner(a) = (a + 6) % 12` (position with velocity, attitude with angular velocity:
+    /// the white-acceleration noise couples nothing else). The eliminated pair
+    /// `(dp_k, dv_k)` is a pair of partners, so every kept coordinate's partner is kept.
+    pub(super) fn conditioned_noise(
+        &self,
+        q: &ProcessNoise,
+        c: &ConstraintJacobian,
+    ) -> Option<Tangent> {
+        let mut qc = [[0.0_f64; 2]; 12];
+        for (a, row) in qc.iter_mut().enumerate() {
+            let partner = (a + 6) % 12;
+            for (r, x) in row.iter_mut().enumerate() {
+                *x = q.diagonal[a] * c[(r, a)] + q.coupling[a] * c[(r, partner)];
+            }
+        }
+        let mut g = nalgebra::Matrix2::<f64>::zeros();
+        for (a, row) in qc.iter().enumerate() {
+            for r in 0..2 {
+                for s in 0..2 {
+                    g[(r, s)] += c[(r, a)] * row[s];
+                }
+            }
+        }
+        let g_inv = g.try_inverse()?;
+        // -u_i^T G^-1 u_j for the kept rows u of Q C^T, on the lower triangle, mirrored.
+        let g_sym = [
+            g_inv[(0, 0)],
+            0.5 * (g_inv[(0, 1)] + g_inv[(1, 0)]),
+            g_inv[(1, 1)],
+        ];
+        let mut out = Tangent::zeros();
+        for (j, &cj) in self.kept.iter().enumerate() {
+            let [u0, u1] = qc[cj];
+            let v = [g_sym[0] * u0 + g_sym[1] * u1, g_sym[1] * u0 + g_sym[2] * u1];
+            for (i, &ci) in self.kept.iter().enumerate().skip(j) {
+                let x = -(qc[ci][0] * v[0] + qc[ci][1] * v[1]);
+                out[(i, j)] = x;
+                out[(j, i)] = x;
+            }
+        }
+        for (i, &ci) in self.kept.iter().enumerate() {
+            out[(i, i)] += q.diagonal[ci];
+            let partner = (ci + 6) % 12;
+            if let Some(j) = self.kept.iter().position(|&k| k == partner) {
+                out[(i, j)] += q.coupling[ci];
+            }
+        }
+        Some(out)
+    }
+
+    /// The pose innovation on `sigma`: `H_r = H T`, whose rows are unit rows of the kept
+    /// position and attitude coordinates and, for the eliminated position axis, the row of
+    /// `T` giving `dp_axis`.
+    pub(super) fn pose_innovation(
+        &self,
+        sigma: &Tangent,
+        r: &[f64; 6],
+        variances: &[f64; 6],
+    ) -> Option<Innovation<NT, 6>> {
+        // Measured coordinate a (0..6) is kept coordinate `a` below the axis, `a - 1` above.
+        let unit = |a: usize| (a != self.axis).then(|| if a < self.axis { a } else { a - 1 });
+        let m0 = &self.eliminated[0];
+        let mut hp = [[0.0; NT]; 6];
+        for (a, row) in hp.iter_mut().enumerate() {
+            match unit(a) {
+                Some(i) => row.copy_from_slice(sigma.column(i).as_slice()),
+                None => {
+                    for (j, &m) in m0.iter().enumerate() {
+                        for (acc, s) in row.iter_mut().zip(sigma.column(j).iter()) {
+                            *acc += s * m;
+                        }
+                    }
+                }
+            }
+        }
+        let mut s = [[0.0; 6]; 6];
+        for (a, s_row) in s.iter_mut().enumerate() {
+            for (b, x) in s_row.iter_mut().enumerate().take(a + 1) {
+                *x = match unit(b) {
+                    Some(i) => hp[a][i],
+                    None => hp[a].iter().zip(m0).map(|(h, m)| h * m).sum(),
+                };
+            }
+        }
+        Innovation::from_rows(hp, s, r, variances)
+    }
+}
+
+/// The white-acceleration process noise `Q(dt)` by its non-zero entries.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct ProcessNoise {
+    /// `Q[a, a]`.
+    pub diagonal: [f64; 12],
+    /// `Q[a, (a + 6) % 12]`.
+    pub coupling: [f64; 12],
+}
+
+/// What a tether step reads of the filter (borrowed apart from its estimate, which the
+/// update changes in place).
+pub(super) struct TetherStep<'a> {
+    /// The model.
+    pub dynamics: &'a Dynamics,
+    /// The filter settings.
+    pub settings: &'a EkfSettings,
+    /// The basis at a state, reused when a step starts there.
+    pub cached: Option<&'a (RigidBodyState, TangentBasis)>,
+}
+
+impl TetherStep<'_> {
+    /// The process noise over `dt` (the entries of [`Ekf::add_process_noise`]).
+    fn process_noise(&self, dt: f64) -> ProcessNoise {
+        let qa = self.settings.linear_acceleration_noise.powi(2);
+        let qw = self.settings.angular_acceleration_noise.powi(2);
+        let (d1, d2, d3) = (dt, dt * dt / 2.0, dt * dt * dt / 3.0);
+        // Coordinates 0..3 position, 3..6 attitude, 6..9 velocity, 9..12 angular velocity.
+        let q = |a: usize| if a % 6 < 3 { qa } else { qw };
+        ProcessNoise {
+            diagonal: std::array::from_fn(|a| q(a) * if a < 6 { d3 } else { d1 }),
+            coupling: std::array::from_fn(|a| q(a) * d2),
+        }
+    }
+
+    /// The prediction on the tangent space: the state at `t`, the basis there and the
+    /// covariance of its tangent coordinates. `None` without a tether or when a basis
+    /// cannot be formed.
+    fn predict(&self, est: &Estimate, t: f64) -> Option<(RigidBodyState, TangentBasis, Tangent)> {
+        let dt = t - est.t;
+        let basis = match self.cached {
+            Some((state, basis)) if *state == est.state => *basis,
+            _ => {
+                let c = self.dynamics.constraint_jacobian(&est.state)?;
+                TangentBasis::new(&c, TangentBasis::axis_of(&c))?
+            }
+        };
+        let (n, h) = self.dynamics.steps(dt);
+        let (state, flow) = if n == 1 && h <= SHORT_STEP {
+            // One step: S J_p Phi T without forming J_p Phi.
+            let (raw, phi) = self.dynamics.smooth_step_with_jacobian(&est.state, h);
+            let rows = self.dynamics.projection_rows(&raw);
+            let flow = basis.reduce(&phi, rows.as_ref());
+            (self.dynamics.project(&raw), flow)
+        } else {
+            let (state, f) = self.dynamics.flow_with_jacobian(&est.state, dt);
+            (state, basis.reduce(&f, None))
+        };
+        let c_next = self.dynamics.constraint_jacobian(&state)?;
+        let next = TangentBasis::new(&c_next, basis.axis())?;
+        let mut sigma = congruence_dense(&flow, &basis.gather(&est.covariance));
+        sigma += next.conditioned_noise(&self.process_noise(dt), &c_next)?;
+        Some((state, next, sigma))
+    }
+
+    /// The tether's propagation on the tangent space (see the module documentation);
+    /// `None` without a tether or when a basis cannot be formed (then the caller
+    /// propagates the full covariance).
+    pub(super) fn propagate(&self, est: &Estimate, t: f64) -> Option<Estimate> {
+        let (state, basis, sigma) = self.predict(est, t)?;
+        let mut out = Estimate {
+            t,
+            state,
+            covariance: Covariance::zeros(),
+        };
+        basis.expand_into(&sigma, &mut out.covariance);
+        Some(out)
+    }
+
+    /// One tether update of `est` in place: prediction to the pose's time, gated pose
+    /// update on the tangent space, projection of the state (the covariance expressed on
+    /// the tangent space there). Returns whether the pose was fused (otherwise `est` is the
+    /// prediction), its squared Mahalanobis distance and the basis at the new state.
+    ///
+    /// # Errors
+    /// [`EstimationError::NumericalFailure`] when no basis can be formed (a non-finite
+    /// state) or the innovation covariance is not positive definite; `est` is then
+    /// unchanged.
+    pub(super) fn update(
+        &self,
+        est: &mut Estimate,
+        pose: &ValidPose,
+    ) -> Result<(bool, f64, TangentBasis)> {
+        let failure = |step: &str| EstimationError::NumericalFailure {
+            step: step.to_owned(),
+        };
+        let (predicted, basis, mut sigma) = self
+            .predict(est, pose.t)
+            .ok_or_else(|| failure("tether tangent space"))?;
+        let (r, variances) = pose_residual(self.settings, &predicted, pose);
+        let innovation = basis
+            .pose_innovation(&sigma, &r, &variances)
+            .ok_or_else(|| failure("innovation covariance factorisation"))?;
+        if innovation.d2 > self.settings.gate_threshold {
+            est.t = pose.t;
+            est.state = predicted;
+            basis.expand_into(&sigma, &mut est.covariance);
+            return Ok((false, innovation.d2, basis));
+        }
+        let delta = innovation.apply(&mut sigma);
+        let corrected = predicted.retract(&basis.tangent(&delta));
+        let state = self.dynamics.project(&corrected);
+        let next = self
+            .dynamics
+            .constraint_jacobian(&state)
+            .and_then(|c| TangentBasis::new(&c, basis.axis()))
+            .ok_or_else(|| failure("tether tangent space"))?;
+        if !state.is_finite() {
+            return Err(failure("state update"));
+        }
+        est.t = pose.t;
+        est.state = state;
+        next.expand_into(&sigma, &mut est.covariance);
+        Ok((true, innovation.d2, next))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn basis_spans_the_null_space_of_the_constraint() {
+        let c = ConstraintJacobian::from_fn(|i, j| {
+            ((i * 7 + j * 3) % 5) as f64 * 0.1 - 0.2
+                + if j == 2 { 0.9 } else { 0.0 }
+                + if i == 1 && j == 8 { 0.9 } else { 0.0 }
+        });
+        let axis = TangentBasis::axis_of(&c);
+        assert_eq!(axis, 2);
+        let Some(basis) = TangentBasis::new(&c, axis) else {
+            panic!("no basis");
+        };
+        for k in 0..NT {
+            let mut delta = [0.0; NT];
+            delta[k] = 1.0;
+            let dx = basis.tangent(&delta);
+            assert!((c * dx).norm() < 1e-14, "column {k}");
+        }
+        // T Sigma T^T read back on the kept block is Sigma; it lies in the null space.
+        let a = Tangent::from_fn(|i, j| ((i * 5 + j * 11) % 7) as f64 - 3.0);
+        let sigma = a * a.transpose();
+        let p = basis.expand(&sigma);
+        assert_eq!(p, p.transpose());
+        assert!((basis.gather(&p) - sigma).abs().max() < 1e-15);
+        assert!((c * p).abs().max() < 1e-12 * p.abs().max());
+        // Singular eliminated block: no basis.
+        let mut bad = c;
+        for j in [axis, 6 + axis] {
+            bad[(0, j)] = 0.0;
+            bad[(1, j)] = 0.0;
+        }
+        assert!(TangentBasis::new(&bad, axis).is_none());
+        // The conditioned process noise equals the dense formula on the kept block.
+        let q = ProcessNoise {
+            diagonal: std::array::from_fn(|a| 1e-3 * (1.0 + a as f64)),
+            coupling: std::array::from_fn(|a| 2e-4 * (1.0 + (a % 6) as f64)),
+        };
+        let q_full = Covariance::from_fn(|i, j| match (i == j, (i + 6) % 12 == j) {
+            (true, _) => q.diagonal[i],
+            (_, true) => q.coupling[i],
+            _ => 0.0,
+        });
+        let g = c * q_full * c.transpose();
+        let dense = q_full
+            - q_full * c.transpose() * g.try_inverse().unwrap_or_else(SMatrix::zeros) * c * q_full;
+        let Some(got) = basis.conditioned_noise(&q, &c) else {
+            panic!("C Q C^T singular");
+        };
+        assert!((got - basis.gather(&dense)).abs().max() < 1e-15);
+        assert_eq!(got, got.transpose());
+    }
+}
