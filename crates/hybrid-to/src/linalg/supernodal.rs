@@ -877,14 +877,19 @@ mod tests {
         );
     }
 
-    #[test]
-    fn singular_matrices_report_a_zero_pivot() {
-        // Two identical rows: [1 1; 1 1].
-        let p = SymmetricPattern {
+    /// The pattern of a full 2×2 matrix (lower triangle).
+    fn full_two_by_two() -> SymmetricPattern {
+        SymmetricPattern {
             dim: 2,
             rows: vec![0, 1, 1],
             cols: vec![0, 0, 1],
-        };
+        }
+    }
+
+    #[test]
+    fn singular_matrices_report_a_zero_pivot() {
+        // Two identical rows: [1 1; 1 1].
+        let p = full_two_by_two();
         let mut f = SupernodalLdlt::new();
         f.analyse(&p).unwrap();
         let inertia = f.factor(&[1.0, 1.0, 1.0]).unwrap();
@@ -901,11 +906,7 @@ mod tests {
 
     #[test]
     fn bad_input_gets_typed_errors() {
-        let p = SymmetricPattern {
-            dim: 2,
-            rows: vec![0, 1, 1],
-            cols: vec![0, 0, 1],
-        };
+        let p = full_two_by_two();
         let mut f = SupernodalLdlt::new();
         assert!(matches!(
             f.factor(&[1.0; 3]),
