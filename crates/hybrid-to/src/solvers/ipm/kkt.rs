@@ -39,6 +39,22 @@ pub(crate) const STATIC_REGULARISATION: f64 = 1e-9;
 /// Re-analyses allowed per factorisation to defer zero-diagonal nodes.
 const MAX_DEFERRALS: usize = 8;
 
+/// Iterations needing `δ_w > 0` after which the Hessian counts as
+/// degenerate (Ipopt's `degen_iters_max`).
+const DEGEN_ITERS_MAX: usize = 3;
+
+/// Ipopt's structural-degeneracy state of the Hessian block.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Degeneracy {
+    /// Not decided yet (the first iterations of a solve).
+    Unknown,
+    /// An iteration succeeded without primal regularisation.
+    Regular,
+    /// The first iterations all needed `δ_w > 0`: start every iteration
+    /// from the shrunk last value.
+    Degenerate,
+}
+
 /// The outcome of a regularised factorisation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Regularisation {
@@ -61,6 +77,12 @@ pub(crate) struct Kkt {
     slack_slot: Vec<(usize, usize)>,
     factor: SimplicialLdlt,
     delta_w_last: f64,
+    /// Whether the Hessian block needs a primal regularisation throughout.
+    hessian: Degeneracy,
+    /// Iterations that needed `δ_w > 0` while `hessian` is undecided.
+    degenerate_iterations: usize,
+    /// A dual regularisation alone once failed to remove a zero pivot.
+    delta_c_alone_fails: bool,
     /// Static regularisation in use (0: none, block-respecting order).
     static_reg: f64,
     residual: Vec<f64>,
@@ -145,6 +167,9 @@ impl Kkt {
             slack_slot,
             factor,
             delta_w_last: 0.0,
+            hessian: Degeneracy::Unknown,
+            degenerate_iterations: 0,
+            delta_c_alone_fails: false,
             static_reg: STATIC_REGULARISATION,
             residual: vec![0.0; dim],
             correction: vec![0.0; dim],
@@ -170,6 +195,9 @@ impl Kkt {
     /// solves of one problem take the same path.
     pub fn reset(&mut self) {
         self.delta_w_last = 0.0;
+        self.hessian = Degeneracy::Unknown;
+        self.degenerate_iterations = 0;
+        self.delta_c_alone_fails = false;
         self.stats = KktStats::default();
     }
 
@@ -276,87 +304,118 @@ impl Kkt {
 
     /// Factorises with Ipopt's inertia correction: the inertia must be
     /// `(nw, m, 0)`. Returns `None` when `δ_w` exceeds `max_delta_w`.
+    ///
+    /// As Ipopt's perturbation handler, the first trial is unperturbed
+    /// unless the Hessian has been found degenerate (it needed `δ_w > 0` in
+    /// each of the first [`DEGEN_ITERS_MAX`] iterations); then every
+    /// iteration starts from `max(δ_min, κ_w⁻ δ_w^last)`. A dual
+    /// regularisation alone is tried on a zero pivot only until it has once
+    /// failed to remove one.
     pub fn factor_with_correction(
         &mut self,
         input: &KktInput<'_>,
         mu: f64,
         max_delta_w: f64,
     ) -> Result<Option<Regularisation>, LinSolveError> {
-        let (nw, m) = (self.nw, self.m);
-        let mut delta_w = 0.0;
+        let m = self.m;
+        let delta_c_value = DELTA_C_BASE * mu.powf(DELTA_C_EXPONENT);
+        let degenerate = self.hessian == Degeneracy::Degenerate && self.delta_w_last > 0.0;
+        let mut delta_w = if degenerate {
+            (KAPPA_W_MINUS * self.delta_w_last).max(DELTA_W_MIN)
+        } else {
+            0.0
+        };
         let mut delta_c = 0.0;
         let mut attempts = 1;
+        let mut inertia = self.factor_regularised(input, delta_w, delta_c)?;
+        if !degenerate {
+            if self.inertia_ok(&inertia) {
+                return Ok(Some(self.accept(delta_w, delta_c, attempts)));
+            }
+            if inertia.zero > 0 && m > 0 {
+                delta_c = delta_c_value;
+                if !self.delta_c_alone_fails {
+                    attempts += 1;
+                    inertia = self.factor_regularised(input, 0.0, delta_c)?;
+                    if self.inertia_ok(&inertia) {
+                        return Ok(Some(self.accept(0.0, delta_c, attempts)));
+                    }
+                    self.delta_c_alone_fails = inertia.zero > 0;
+                }
+            }
+            delta_w = if self.delta_w_last == 0.0 {
+                DELTA_W_INIT
+            } else {
+                (KAPPA_W_MINUS * self.delta_w_last).max(DELTA_W_MIN)
+            };
+        }
+        let growth = if self.delta_w_last == 0.0 {
+            KAPPA_W_PLUS_BAR
+        } else {
+            KAPPA_W_PLUS
+        };
+        loop {
+            if attempts > 1 || !degenerate {
+                attempts += 1;
+                inertia = self.factor_regularised(input, delta_w, delta_c)?;
+            }
+            if self.inertia_ok(&inertia) {
+                return Ok(Some(self.accept(delta_w, delta_c, attempts)));
+            }
+            if inertia.zero > 0 && m > 0 && delta_c == 0.0 {
+                delta_c = delta_c_value;
+            }
+            delta_w *= growth;
+            if delta_w > max_delta_w {
+                return Ok(None);
+            }
+            // The degenerate start counted as the first attempt.
+            attempts = attempts.max(2);
+        }
+    }
+
+    /// Assembles with `δ_w`, `δ_c` and factorises once.
+    fn factor_regularised(
+        &mut self,
+        input: &KktInput<'_>,
+        delta_w: f64,
+        delta_c: f64,
+    ) -> Result<Inertia, LinSolveError> {
         self.assemble(
             input.hess,
             input.hess_factor,
             input.jac,
             input.sigma,
-            0.0,
-            0.0,
+            delta_w,
+            delta_c,
         );
-        let mut inertia = self.factor_once()?;
-        if inertia.is(nw, m) {
-            return Ok(Some(Regularisation {
-                delta_w,
-                delta_c,
-                attempts,
-            }));
+        self.factor_once()
+    }
+
+    fn inertia_ok(&self, inertia: &Inertia) -> bool {
+        inertia.is(self.nw, self.m)
+    }
+
+    /// Records an accepted regularisation: remembers `δ_w` and updates the
+    /// Hessian's degeneracy (decided in the first iterations of a solve).
+    fn accept(&mut self, delta_w: f64, delta_c: f64, attempts: usize) -> Regularisation {
+        if delta_w > 0.0 {
+            self.delta_w_last = delta_w;
         }
-        if inertia.zero > 0 && m > 0 {
-            delta_c = DELTA_C_BASE * mu.powf(DELTA_C_EXPONENT);
-            self.assemble(
-                input.hess,
-                input.hess_factor,
-                input.jac,
-                input.sigma,
-                0.0,
-                delta_c,
-            );
-            attempts += 1;
-            inertia = self.factor_once()?;
-            if inertia.is(nw, m) {
-                return Ok(Some(Regularisation {
-                    delta_w,
-                    delta_c,
-                    attempts,
-                }));
-            }
-        }
-        delta_w = if self.delta_w_last == 0.0 {
-            DELTA_W_INIT
-        } else {
-            (KAPPA_W_MINUS * self.delta_w_last).max(DELTA_W_MIN)
-        };
-        loop {
-            self.assemble(
-                input.hess,
-                input.hess_factor,
-                input.jac,
-                input.sigma,
-                delta_w,
-                delta_c,
-            );
-            attempts += 1;
-            inertia = self.factor_once()?;
-            if inertia.is(nw, m) {
-                self.delta_w_last = delta_w;
-                return Ok(Some(Regularisation {
-                    delta_w,
-                    delta_c,
-                    attempts,
-                }));
-            }
-            if inertia.zero > 0 && m > 0 && delta_c == 0.0 {
-                delta_c = DELTA_C_BASE * mu.powf(DELTA_C_EXPONENT);
-            }
-            delta_w *= if self.delta_w_last == 0.0 {
-                KAPPA_W_PLUS_BAR
+        if self.hessian == Degeneracy::Unknown {
+            if delta_w == 0.0 {
+                self.hessian = Degeneracy::Regular;
             } else {
-                KAPPA_W_PLUS
-            };
-            if delta_w > max_delta_w {
-                return Ok(None);
+                self.degenerate_iterations += 1;
+                if self.degenerate_iterations >= DEGEN_ITERS_MAX {
+                    self.hessian = Degeneracy::Degenerate;
+                }
             }
+        }
+        Regularisation {
+            delta_w,
+            delta_c,
+            attempts,
         }
     }
 
