@@ -60,7 +60,7 @@ pub(crate) struct CoreOutcome {
     pub errors: Errors,
 }
 
-fn eval_timed(
+pub(crate) fn eval_timed(
     problem: &mut dyn IpmProblem,
     x: &[f64],
     request: &EvalRequest<'_>,

@@ -32,6 +32,12 @@
 //!   violation, dual infeasibility and complementarity; acceptable-level
 //!   termination; iteration and wall-time limits;
 //! - warm start from a primal-dual point ([`IpmSolver::solve_from`]);
+//! - square problems (only equality constraints, as many as the free
+//!   variables, which are unbounded: transcribed initial value problems)
+//!   take a Newton path on the constraints with a block-triangular
+//!   factorisation of the Jacobian and the same scaling, second-order
+//!   corrections and termination test; when it cannot finish, the full
+//!   method runs from the original start ([`IpmSettings::square_newton`]);
 //! - the workspace (KKT pattern, symbolic factorisation, all vectors) is
 //!   built once and reused while the problem's structure is unchanged;
 //! - a per-iteration table through `tracing` (target `hybrid_to::ipm`) and
@@ -50,6 +56,7 @@
 #![allow(clippy::needless_range_loop)]
 
 mod algorithm;
+mod block_triangular;
 mod filter;
 mod kkt;
 mod layout;
@@ -57,6 +64,7 @@ mod log;
 mod problem;
 mod restoration;
 mod settings;
+mod square;
 mod steps;
 mod workspace;
 
@@ -85,12 +93,21 @@ pub struct LinearAlgebraStats {
     pub solves: usize,
     /// Symbolic analyses (orderings) done during the solve.
     pub analyses: usize,
+    /// The solve took the square-system Newton path (see
+    /// [`IpmSettings::square_newton`]); `dim` and `factor_nnz` then describe
+    /// the block-triangular Jacobian.
+    #[serde(default)]
+    pub square_newton: bool,
 }
 
 /// The interior-point solver; keeps its workspace between solves.
 pub struct IpmSolver {
     settings: IpmSettings,
     workspace: Option<Workspace>,
+    /// The square-system path's analysis and buffers.
+    square: Option<square::SquareWorkspace>,
+    /// The last solve ended on the square-system path.
+    square_used: bool,
     log: Vec<IterationRecord>,
 }
 
@@ -113,6 +130,8 @@ impl IpmSolver {
         Ok(Self {
             settings,
             workspace: None,
+            square: None,
+            square_used: false,
             log: Vec::new(),
         })
     }
@@ -140,12 +159,18 @@ impl IpmSolver {
     /// Linear-algebra counters of the last solve (`None` before the first
     /// solve or when the problem was rejected before its KKT analysis).
     pub fn linear_algebra_stats(&self) -> Option<LinearAlgebraStats> {
+        if self.square_used {
+            if let Some(sq) = &self.square {
+                return Some(sq.stats());
+            }
+        }
         self.workspace.as_ref().map(|ws| LinearAlgebraStats {
             dim: ws.kkt.dim(),
             factor_nnz: ws.kkt.factor_nnz(),
             factorizations: ws.kkt.stats.factorizations,
             solves: ws.kkt.stats.solves,
             analyses: ws.kkt.stats.analyses,
+            square_newton: false,
         })
     }
 
@@ -174,10 +199,22 @@ impl IpmSolver {
         self.log.clear();
         // The sparsity of a problem the workspace was built for has been
         // checked already (the duplicate-entry test is the costly part).
-        let pattern_checked = self.workspace.as_ref().is_some_and(|ws| ws.dims == dims);
+        let pattern_checked = self.workspace.as_ref().is_some_and(|ws| ws.dims == dims)
+            || self
+                .square
+                .as_ref()
+                .is_some_and(|sq| sq.usable() && sq.fits(&dims, &bounds));
+        self.square_used = false;
         if let Err(reason) = validate_problem(&dims, &bounds, start, pattern_checked) {
             tracing::warn!(target: "hybrid_to::ipm", "invalid problem: {reason}");
             return invalid_solution(&dims, start, t0, None);
+        }
+        let mut square_iterations = 0;
+        if settings.square_newton && square::is_square(&dims, &bounds) {
+            match self.square_path(nlp, &dims, &bounds, start, t0) {
+                Ok(solution) => return solution,
+                Err(iterations) => square_iterations = iterations,
+            }
         }
         let relax = settings.bound_relax_factor;
         let mut ws = match self.workspace.take() {
@@ -245,7 +282,8 @@ impl IpmSolver {
         };
         let out = run(&mut scaled, &mut ws, &cfg, &start_scaled);
         honor_original_bounds(&mut scaled, &mut ws);
-        let solution = build_solution(&ws, &out, t0);
+        let mut solution = build_solution(&ws, &out, t0);
+        solution.iterations += square_iterations;
         self.log.clear();
         self.log.extend_from_slice(&ws.log);
         if let Some(r) = &ws.resto {
@@ -255,6 +293,48 @@ impl IpmSolver {
         }
         self.workspace = Some(ws);
         solution
+    }
+}
+
+impl IpmSolver {
+    /// Tries the square-system Newton path ([`square`]); `Err` carries the
+    /// iterations spent when the full method has to take over.
+    fn square_path(
+        &mut self,
+        nlp: &mut dyn Nlp,
+        dims: &NlpDims,
+        bounds: &NlpBounds,
+        start: &Iterate,
+        t0: Instant,
+    ) -> Result<Solution, usize> {
+        let sq = match &mut self.square {
+            Some(sq) if sq.fits(dims, bounds) => {
+                sq.fresh = false;
+                sq
+            }
+            slot => slot.insert(square::SquareWorkspace::new(dims, bounds)),
+        };
+        let run = square::SquareRun {
+            settings: &self.settings,
+            bounds,
+            start,
+            t0,
+        };
+        match square::solve(sq, nlp, &run) {
+            square::SquareOutcome::Done(solution) => {
+                self.log.clear();
+                self.log.extend_from_slice(&sq.log);
+                self.square_used = true;
+                Ok(*solution)
+            }
+            square::SquareOutcome::Fallback { iterations, reason } => {
+                tracing::debug!(
+                    target: "hybrid_to::ipm",
+                    "square Newton path handed over after {iterations} iterations: {reason}"
+                );
+                Err(iterations)
+            }
+        }
     }
 }
 

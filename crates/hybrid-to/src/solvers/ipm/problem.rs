@@ -86,6 +86,30 @@ impl<'a> ScaledNlp<'a> {
     }
 }
 
+impl ScaledNlp<'_> {
+    /// Applies the scaling to the requested parts of an unscaled
+    /// evaluation (the Hessian is scaled through its request).
+    pub fn scale_output(&self, request: &EvalRequest<'_>, out: &mut EvalOutput) {
+        let sf = self.objective_scale;
+        if request.objective {
+            out.objective *= sf;
+        }
+        if request.gradient {
+            out.gradient.iter_mut().for_each(|g| *g *= sf);
+        }
+        if request.constraints {
+            for (g, s) in out.constraints.iter_mut().zip(&self.constraint_scale) {
+                *g *= s;
+            }
+        }
+        if request.jacobian {
+            for (v, &r) in out.jacobian.iter_mut().zip(&self.dims.jacobian.rows) {
+                *v *= self.constraint_scale.get(r).copied().unwrap_or(1.0);
+            }
+        }
+    }
+}
+
 /// Returns an error naming the first non-finite entry of `values`.
 pub(crate) fn check_finite(
     values: &[f64],
@@ -175,23 +199,7 @@ impl IpmProblem for ScaledNlp<'_> {
             });
         }
         check_outputs(x, request, out)?;
-        let sf = self.objective_scale;
-        if request.objective {
-            out.objective *= sf;
-        }
-        if request.gradient {
-            out.gradient.iter_mut().for_each(|g| *g *= sf);
-        }
-        if request.constraints {
-            for (g, s) in out.constraints.iter_mut().zip(&self.constraint_scale) {
-                *g *= s;
-            }
-        }
-        if request.jacobian {
-            for (v, &r) in out.jacobian.iter_mut().zip(&self.dims.jacobian.rows) {
-                *v *= self.constraint_scale.get(r).copied().unwrap_or(1.0);
-            }
-        }
+        self.scale_output(request, out);
         Ok(())
     }
 }

@@ -114,6 +114,17 @@ pub struct IpmSettings {
     /// Log one line per iteration at `tracing` level INFO (default false:
     /// lines are then at DEBUG).
     pub print_iterations: bool,
+    /// Square problems (all constraints equalities, as many as the free
+    /// variables, no bounds on those: a transcribed initial value problem)
+    /// are solved by Newton's method on the constraints with a
+    /// block-triangular factorisation of the Jacobian, falling back to the
+    /// full method if that fails (default true; see the module docs).
+    #[serde(default = "default_true")]
+    pub square_newton: bool,
+}
+
+fn default_true() -> bool {
+    true
 }
 
 impl Default for IpmSettings {
@@ -153,6 +164,7 @@ impl Default for IpmSettings {
             warm_start_mu_init: 1e-4,
             max_hessian_perturbation: 1e40,
             print_iterations: false,
+            square_newton: true,
         }
     }
 }

@@ -1,0 +1,147 @@
+//! The interior-point solver's square-system Newton path: it agrees with
+//! the full method, reports the multipliers of the full KKT conditions, and
+//! hands over to the full method when Newton's method cannot finish.
+
+use hybrid_to::model::{Bounds, ExprGraph, Problem, ProblemBuilder, Scalar, Sx, VarBlock};
+use hybrid_to::{IpmSettings, IpmSolver, Iterate, Nlp, SolveStatus};
+
+mod common;
+use common::ivp;
+
+fn solver(square_newton: bool) -> IpmSolver {
+    let mut s = IpmSettings::default();
+    s.square_newton = square_newton;
+    IpmSolver::new(s).expect("valid settings")
+}
+
+fn square_stats(ipm: &IpmSolver) -> bool {
+    ipm.linear_algebra_stats()
+        .expect("a solve ran")
+        .square_newton
+}
+
+#[test]
+fn swing_ivp_agrees_with_the_full_method_cold_and_warm() {
+    let graph = ExprGraph::new();
+    let mut problem = ivp::swing_ivp(&graph, &ivp::swing_state(20.0));
+    let (mut fast, mut full) = (solver(true), solver(false));
+    let a = fast.solve(&mut problem);
+    let b = full.solve(&mut problem);
+    assert_eq!(a.status, SolveStatus::Solved);
+    assert_eq!(b.status, SolveStatus::Solved);
+    assert!(square_stats(&fast));
+    assert!(!square_stats(&full));
+    let worst =
+        a.x.iter()
+            .zip(&b.x)
+            .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+    assert!(worst < 1e-7, "paths differ by {worst}");
+    assert!(a.kkt.primal_infeasibility <= 1e-8);
+    // The objective is constant: every multiplier is zero.
+    assert!(a.lambda.iter().all(|&l| l == 0.0));
+    // Warm start from the solution of a nearby release.
+    let mut nearby = ivp::swing_ivp(&graph, &ivp::swing_state(20.5));
+    let start = Iterate {
+        x: a.x.clone(),
+        lambda: Some(a.lambda.clone()),
+        z_lower: Some(a.z_lower.clone()),
+        z_upper: Some(a.z_upper.clone()),
+    };
+    let warm = fast.solve_from(&mut nearby, &start);
+    assert_eq!(warm.status, SolveStatus::Solved);
+    assert!(warm.iterations <= 3, "{} warm iterations", warm.iterations);
+    let stats = fast.linear_algebra_stats().expect("stats");
+    assert!(stats.square_newton);
+    assert_eq!(stats.analyses, 0, "the analysis is reused");
+}
+
+/// `min (a − 5)² + b²` s.t. `a + b + c = 4`, `a − b = 1`, `c = 1` fixed:
+/// the feasible point `(2, 1)` with `λ = (2, 4)` and `z_L(c) = 2`.
+fn linear_square() -> Problem {
+    let graph = ExprGraph::new();
+    let mut b = ProblemBuilder::new(&graph);
+    let q = b
+        .add_block(VarBlock::new("ab", 2).with_initial(vec![0.0, 0.0]))
+        .expect("block");
+    let c = b
+        .add_block(
+            VarBlock::new("c", 1)
+                .with_bounds(vec![1.0], vec![1.0])
+                .with_initial(vec![1.0]),
+        )
+        .expect("block");
+    let mut v = b.block_vars(q).expect("vars");
+    v.extend(b.block_vars(c).expect("vars"));
+    b.add_cost_fn("distance", &v[..2], 1, |x, out| {
+        out[0] = (x[0] - 5.0).square() + x[1].square()
+    })
+    .expect("cost");
+    b.add_constraint_fn("sum", &v, Bounds::equal(vec![4.0]), |x, out| {
+        out[0] = x[0] + x[1] + x[2]
+    })
+    .expect("sum");
+    b.add_constraint_fn("difference", &v[..2], Bounds::equal(vec![1.0]), |x, out| {
+        out[0] = x[0] - x[1]
+    })
+    .expect("difference");
+    b.build().expect("build")
+}
+
+#[test]
+fn square_path_reports_the_full_kkt_multipliers() {
+    let mut p = linear_square();
+    let (mut fast, mut full) = (solver(true), solver(false));
+    let a = fast.solve(&mut p);
+    let b = full.solve(&mut p);
+    assert!(square_stats(&fast));
+    for sol in [&a, &b] {
+        assert_eq!(sol.status, SolveStatus::Solved);
+        approx::assert_abs_diff_eq!(sol.x[0], 2.0, epsilon = 1e-8);
+        approx::assert_abs_diff_eq!(sol.x[1], 1.0, epsilon = 1e-8);
+        approx::assert_abs_diff_eq!(sol.lambda[0], 2.0, epsilon = 1e-6);
+        approx::assert_abs_diff_eq!(sol.lambda[1], 4.0, epsilon = 1e-6);
+        approx::assert_abs_diff_eq!(sol.z_lower[2] - sol.z_upper[2], 2.0, epsilon = 1e-6);
+        approx::assert_abs_diff_eq!(sol.objective, 10.0, epsilon = 1e-8);
+    }
+    // Linear constraints: one Newton step.
+    assert_eq!(a.iterations, 1);
+}
+
+/// One unbounded variable, one equation `e(x) = 0`, start `x0`.
+fn one_equation(e: for<'g> fn(Sx<'g>) -> Sx<'g>, x0: f64) -> Problem {
+    let graph = ExprGraph::new();
+    let mut b = ProblemBuilder::new(&graph);
+    let q = b
+        .add_block(VarBlock::new("x", 1).with_initial(vec![x0]))
+        .expect("block");
+    let v = b.block_vars(q).expect("vars");
+    b.add_constraint_fn("equation", &v, Bounds::zero(1), |x, out| out[0] = e(x[0]))
+        .expect("equation");
+    b.build().expect("build")
+}
+
+#[test]
+fn singular_start_hands_over_to_the_full_method() {
+    // x³ − 1 = 0 from x = 0, where the Jacobian vanishes: the answer is the
+    // full method's, whatever it is (x = 0 is stationary for ‖c‖).
+    let mut p = one_equation(|x| x.powi(3) - 1.0, 0.0);
+    let mut fast = solver(true);
+    let a = fast.solve(&mut p);
+    assert!(!square_stats(&fast), "the full method finished the solve");
+    let b = solver(false).solve(&mut p);
+    assert_eq!(a.status, b.status);
+    assert_eq!(a.x, b.x);
+    assert_eq!(a.iterations, b.iterations, "no Newton iteration was taken");
+}
+
+#[test]
+fn equation_without_a_root_is_not_reported_solved() {
+    // x² + 1 = 0: Newton's line search fails, the full method takes over
+    // and ends with an honest status.
+    let mut p = one_equation(|x| x.square() + 1.0, 1.0);
+    assert_eq!(p.dims().m, 1);
+    let mut fast = solver(true);
+    let sol = fast.solve(&mut p);
+    assert!(!sol.status.is_solved(), "{:?}", sol.status);
+    assert!(!square_stats(&fast));
+}
