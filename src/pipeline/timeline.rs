@@ -82,6 +82,10 @@ pub struct Timeline {
     pub first_measurement_t: Option<f64>,
     /// Simulated time of the first contact, if any (s).
     pub first_contact_t: Option<f64>,
+    /// Wall-clock cost of the stored initial guess, computed before the run from the
+    /// scenario's nominal throw (ms); `None` without one.
+    #[serde(default)]
+    pub stored_guess_ms: Option<f64>,
 }
 
 impl Timeline {
@@ -188,6 +192,7 @@ mod tests {
             ik_ms: vec![0.1, 0.3, 0.2],
             first_measurement_t: Some(0.0),
             first_contact_t: None,
+            stored_guess_ms: None,
         };
         assert_eq!(timeline.replan_count(), 3);
         assert_eq!(timeline.replan_mmto_ms_median(), 2.0);
