@@ -27,17 +27,6 @@ const PIVOT_TOLERANCE: f64 = 1e-13;
 
 const NONE: usize = usize::MAX;
 
-/// Where a Jacobian entry goes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Slot {
-    /// A fixed column: not part of the square system.
-    Skip,
-    /// Position in the dense storage of a diagonal block.
-    Dense(usize),
-    /// Below the block diagonal: coupling to an earlier block.
-    Coupling,
-}
-
 /// One diagonal block: its rows, the columns matched to them, its dense
 /// storage and its couplings to earlier blocks.
 #[derive(Debug, Clone)]
@@ -46,8 +35,19 @@ struct Block {
     cols: Vec<usize>,
     /// Offset of the row-major `size × size` matrix in the dense storage.
     offset: usize,
-    /// `(Jacobian entry, local row, local column of an earlier block)`.
-    couplings: Vec<(usize, usize, usize)>,
+    /// This block's range in the coupling arrays.
+    couplings: std::ops::Range<usize>,
+}
+
+/// The entries below the block diagonal, grouped by block: the Jacobian
+/// entry, its row inside its block and its (local) column in an earlier
+/// block; `value` is gathered at each factorisation.
+#[derive(Debug, Clone, Default)]
+struct Couplings {
+    entry: Vec<usize>,
+    row: Vec<usize>,
+    col: Vec<usize>,
+    value: Vec<f64>,
 }
 
 /// The block-triangular structure and factor of a square Jacobian.
@@ -56,7 +56,11 @@ pub(crate) struct BlockTriangular {
     /// Number of rows (= free columns).
     dim: usize,
     blocks: Vec<Block>,
-    slots: Vec<Slot>,
+    /// Number of Jacobian entries of the analysed pattern.
+    nnz: usize,
+    /// `(Jacobian entry, position in dense)` of the block-diagonal entries.
+    dense_map: Vec<(usize, usize)>,
+    couplings: Couplings,
     dense: Vec<f64>,
     pivots: Vec<usize>,
     work: Vec<f64>,
@@ -129,32 +133,48 @@ impl BlockTriangular {
                 rows: rows_b,
                 cols: cols_b,
                 offset,
-                couplings: Vec::new(),
+                couplings: 0..0,
             });
             offset += size * size;
         }
-        let mut slots = Vec::with_capacity(rows.len());
+        let mut dense_map = Vec::with_capacity(rows.len());
+        let mut below: Vec<(usize, usize, usize, usize)> = Vec::new();
         for (e, (&r, &c)) in rows.iter().zip(cols).enumerate() {
             let lc = local_col[c];
             if lc == NONE {
-                slots.push(Slot::Skip);
                 continue;
             }
             let owner = row_of_col[lc];
             let (b, t) = (block_of_row[r], position[r]);
             if block_of_row[owner] == b {
                 let size = blocks[b].rows.len();
-                slots.push(Slot::Dense(blocks[b].offset + t * size + position[owner]));
+                dense_map.push((e, blocks[b].offset + t * size + position[owner]));
             } else {
-                blocks[b].couplings.push((e, t, lc));
-                slots.push(Slot::Coupling);
+                below.push((b, e, t, lc));
             }
         }
+        below.sort_unstable();
+        let mut couplings = Couplings::default();
+        let mut k = 0;
+        for (b, block) in blocks.iter_mut().enumerate() {
+            let start = couplings.entry.len();
+            while k < below.len() && below[k].0 == b {
+                let (_, e, t, lc) = below[k];
+                couplings.entry.push(e);
+                couplings.row.push(t);
+                couplings.col.push(lc);
+                k += 1;
+            }
+            block.couplings = start..couplings.entry.len();
+        }
+        couplings.value = vec![0.0; couplings.entry.len()];
         let largest = blocks.iter().map(|b| b.rows.len()).max().unwrap_or(0);
         Some(Self {
             dim: m,
             blocks,
-            slots,
+            nnz: rows.len(),
+            dense_map,
+            couplings,
             dense: vec![0.0; offset],
             pivots: vec![0; m],
             work: vec![0.0; largest],
@@ -186,14 +206,16 @@ impl BlockTriangular {
     /// pattern's order). False when a block is numerically singular.
     pub fn factor(&mut self, jac: &[f64]) -> bool {
         self.factorizations += 1;
-        if jac.len() != self.slots.len() {
+        if jac.len() != self.nnz {
             return false;
         }
         self.dense.iter_mut().for_each(|v| *v = 0.0);
-        for (slot, &v) in self.slots.iter().zip(jac) {
-            if let Slot::Dense(k) = *slot {
-                self.dense[k] += v;
-            }
+        for &(e, k) in &self.dense_map {
+            self.dense[k] += jac[e];
+        }
+        let c = &mut self.couplings;
+        for (v, &e) in c.value.iter_mut().zip(&c.entry) {
+            *v = jac[e];
         }
         let mut start = 0;
         for b in &self.blocks {
@@ -208,8 +230,9 @@ impl BlockTriangular {
         true
     }
 
-    /// Solves `J dx = r` (`r` by row, `dx` by local column).
-    pub fn solve(&mut self, jac: &[f64], r: &[f64], dx: &mut [f64]) {
+    /// Solves `J dx = r` (`r` by row, `dx` by local column) with the last
+    /// factorisation.
+    pub fn solve(&mut self, r: &[f64], dx: &mut [f64]) {
         self.solves += 1;
         let mut start = 0;
         for b in &self.blocks {
@@ -218,8 +241,14 @@ impl BlockTriangular {
             for (v, &row) in rhs.iter_mut().zip(&b.rows) {
                 *v = r[row];
             }
-            for &(e, t, c) in &b.couplings {
-                rhs[t] -= jac[e] * dx[c];
+            let c = &self.couplings;
+            let range = b.couplings.clone();
+            for ((&t, &col), &v) in c.row[range.clone()]
+                .iter()
+                .zip(&c.col[range.clone()])
+                .zip(&c.value[range])
+            {
+                rhs[t] -= v * dx[col];
             }
             let a = &self.dense[b.offset..b.offset + size * size];
             lu_solve(a, size, &self.pivots[start..start + size], rhs);
@@ -230,8 +259,9 @@ impl BlockTriangular {
         }
     }
 
-    /// Solves `Jᵀ y = q` (`q` by local column, overwritten; `y` by row).
-    pub fn solve_transposed(&mut self, jac: &[f64], q: &mut [f64], y: &mut [f64]) {
+    /// Solves `Jᵀ y = q` (`q` by local column, overwritten; `y` by row)
+    /// with the last factorisation.
+    pub fn solve_transposed(&mut self, q: &mut [f64], y: &mut [f64]) {
         self.solves += 1;
         let mut end = self.dim;
         for b in self.blocks.iter().rev() {
@@ -246,8 +276,14 @@ impl BlockTriangular {
             for (&v, &row) in rhs.iter().zip(&b.rows) {
                 y[row] = v;
             }
-            for &(e, t, c) in &b.couplings {
-                q[c] -= jac[e] * y[b.rows[t]];
+            let c = &self.couplings;
+            let range = b.couplings.clone();
+            for ((&t, &col), &v) in c.row[range.clone()]
+                .iter()
+                .zip(&c.col[range.clone()])
+                .zip(&c.value[range])
+            {
+                q[col] -= v * y[b.rows[t]];
             }
             end = start;
         }
@@ -523,14 +559,14 @@ mod tests {
         let a = dense(&rows, &cols, &vals, &fixed);
         let b = [1.0, -2.0, 0.5, 3.0, 4.0];
         let mut x = [0.0; 5];
-        f.solve(&vals, &b, &mut x);
+        f.solve(&b, &mut x);
         for i in 0..5 {
             let ax: f64 = (0..5).map(|j| a[i * 5 + j] * x[j]).sum();
             assert!((ax - b[i]).abs() < 1e-12, "row {i}: {ax} vs {}", b[i]);
         }
         let mut q = b;
         let mut y = [0.0; 5];
-        f.solve_transposed(&vals, &mut q, &mut y);
+        f.solve_transposed(&mut q, &mut y);
         for j in 0..5 {
             let aty: f64 = (0..5).map(|i| a[i * 5 + j] * y[i]).sum();
             assert!((aty - b[j]).abs() < 1e-12, "column {j}: {aty} vs {}", b[j]);

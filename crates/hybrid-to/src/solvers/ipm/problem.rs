@@ -34,6 +34,8 @@ pub(crate) struct ScaledNlp<'a> {
     /// Constraint scales `s_i`.
     pub constraint_scale: Vec<f64>,
     lambda_buffer: Vec<f64>,
+    /// Every scale is 1 (nothing to apply).
+    unit_scaling: bool,
 }
 
 impl<'a> ScaledNlp<'a> {
@@ -47,6 +49,7 @@ impl<'a> ScaledNlp<'a> {
             objective_scale: 1.0,
             constraint_scale: vec![1.0; m],
             lambda_buffer: vec![0.0; m],
+            unit_scaling: true,
         }
     }
 
@@ -82,6 +85,8 @@ impl<'a> ScaledNlp<'a> {
             self.bounds.g_lower[i] *= s;
             self.bounds.g_upper[i] *= s;
         }
+        self.unit_scaling =
+            self.objective_scale == 1.0 && self.constraint_scale.iter().all(|&s| s == 1.0);
         Ok(())
     }
 }
@@ -90,6 +95,9 @@ impl ScaledNlp<'_> {
     /// Applies the scaling to the requested parts of an unscaled
     /// evaluation (the Hessian is scaled through its request).
     pub fn scale_output(&self, request: &EvalRequest<'_>, out: &mut EvalOutput) {
+        if self.unit_scaling {
+            return;
+        }
         let sf = self.objective_scale;
         if request.objective {
             out.objective *= sf;

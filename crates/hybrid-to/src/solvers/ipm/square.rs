@@ -233,6 +233,8 @@ fn newton(
         };
     }
     let first = EvalRequest::first_order();
+    let values = EvalRequest::values();
+    let mut full_steps = false;
     let t = Instant::now();
     let evaluated = match s.nlp_scaling_max_gradient {
         Some(max_gradient) => scaled
@@ -297,15 +299,19 @@ fn newton(
         }
         // Newton step J dx = −c.
         let t = Instant::now();
-        factor.solve(&ws.cur.jacobian, &ws.c, &mut ws.dx);
+        factor.solve(&ws.c, &mut ws.dx);
         ws.dx.iter_mut().for_each(|d| *d = -*d);
         linear_time += t.elapsed();
         let theta: f64 = ws.c.iter().map(|v| v.abs()).sum();
         let mut alpha = 1.0;
         let mut trials = 0;
+        // After a full step was accepted, the next one likely is too: its
+        // trial evaluation then brings the derivatives for the next iterate.
+        let mut with_derivatives = full_steps;
         loop {
             trials += 1;
-            let theta_trial = try_step(ws, &mut scaled, &target, alpha, &mut eval_time);
+            let request = if with_derivatives { first } else { values };
+            let theta_trial = try_step(ws, &mut scaled, (&target, &request), alpha, &mut eval_time);
             if theta_trial <= (1.0 - ARMIJO * alpha) * theta {
                 break;
             }
@@ -321,9 +327,11 @@ fn newton(
                 );
                 linear_time += t.elapsed();
                 if corrected {
+                    with_derivatives = false;
                     break;
                 }
             }
+            with_derivatives = false;
             alpha *= 0.5;
             if alpha < ALPHA_MIN {
                 return SquareOutcome::Fallback {
@@ -336,9 +344,12 @@ fn newton(
         record.alpha_du = 1.0;
         record.ls = trials;
         record.step_norm = ws.dx.iter().fold(0.0f64, |a, d| a.max(d.abs()));
+        full_steps = trials == 1 && alpha == 1.0;
         std::mem::swap(&mut ws.x, &mut ws.x_trial);
         std::mem::swap(&mut ws.c, &mut ws.c_trial);
-        if eval_timed(&mut scaled, &ws.x, &first, &mut ws.cur, &mut eval_time).is_err() {
+        if with_derivatives {
+            std::mem::swap(&mut ws.cur, &mut ws.trial);
+        } else if eval_timed(&mut scaled, &ws.x, &first, &mut ws.cur, &mut eval_time).is_err() {
             return SquareOutcome::Fallback {
                 iterations: iter + 1,
                 reason: "evaluation error",
@@ -348,12 +359,12 @@ fn newton(
     }
 }
 
-/// Evaluates `x + α dx` into `x_trial`, `c_trial`; returns its `θ`
-/// (infinite when the evaluation fails).
+/// Evaluates `request` at `x + α dx` into `x_trial`, `trial`, `c_trial`;
+/// returns its `θ` (infinite when the evaluation fails).
 fn try_step(
     ws: &mut SquareWorkspace,
     scaled: &mut ScaledNlp<'_>,
-    target: &[f64],
+    (target, request): (&[f64], &EvalRequest<'_>),
     alpha: f64,
     eval_time: &mut Duration,
 ) -> f64 {
@@ -361,13 +372,7 @@ fn try_step(
     for (&i, d) in ws.free_cols.iter().zip(&ws.dx) {
         ws.x_trial[i] += alpha * d;
     }
-    let evaluated = eval_timed(
-        scaled,
-        &ws.x_trial,
-        &EvalRequest::values(),
-        &mut ws.trial,
-        eval_time,
-    );
+    let evaluated = eval_timed(scaled, &ws.x_trial, request, &mut ws.trial, eval_time);
     if evaluated.is_err() {
         return f64::INFINITY;
     }
@@ -393,9 +398,9 @@ fn second_order_correction(
     }
     let mut theta_old = theta_trial;
     for _ in 0..max_soc {
-        factor.solve(&ws.cur.jacobian, &ws.c_soc, &mut ws.dx);
+        factor.solve(&ws.c_soc, &mut ws.dx);
         ws.dx.iter_mut().for_each(|d| *d = -*d);
-        let theta_soc = try_step(ws, scaled, target, 1.0, eval_time);
+        let theta_soc = try_step(ws, scaled, (target, &EvalRequest::values()), 1.0, eval_time);
         if theta_soc <= (1.0 - ARMIJO) * theta {
             return true;
         }
@@ -425,19 +430,22 @@ fn multipliers_and_measures(
     scaled: &ScaledNlp<'_>,
 ) -> Measures {
     let gradient = &ws.cur.gradient;
-    if gradient.iter().all(|&g| g == 0.0) {
+    let constant_objective = gradient.iter().all(|&g| g == 0.0);
+    if constant_objective {
         ws.y.iter_mut().for_each(|v| *v = 0.0);
     } else {
         for (q, &i) in ws.q.iter_mut().zip(&ws.free_cols) {
             *q = -gradient[i];
         }
-        factor.solve_transposed(&ws.cur.jacobian, &mut ws.q, &mut ws.y);
+        factor.solve_transposed(&mut ws.q, &mut ws.y);
     }
     // ∇f + Jᵀ y over all columns (fixed ones give their bound multipliers).
     ws.aty.copy_from_slice(gradient);
-    let jac = &ws.dims.jacobian;
-    for ((&r, &c), &v) in jac.rows.iter().zip(&jac.cols).zip(&ws.cur.jacobian) {
-        ws.aty[c] += v * ws.y[r];
+    if !constant_objective {
+        let jac = &ws.dims.jacobian;
+        for ((&r, &c), &v) in jac.rows.iter().zip(&jac.cols).zip(&ws.cur.jacobian) {
+            ws.aty[c] += v * ws.y[r];
+        }
     }
     let dual = ws
         .free_cols
