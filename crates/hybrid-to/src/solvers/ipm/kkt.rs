@@ -419,6 +419,28 @@ impl Kkt {
         }
     }
 
+    /// `residual = K x` for the assembled values. The pattern stores the
+    /// diagonal first (entry `i` is `(i, i)`), then the off-diagonal
+    /// entries; the sums run in the pattern's order, as
+    /// [`SymmetricPattern::symmetric_matvec`] does, without its per-entry
+    /// branch and range checks.
+    fn matvec(&mut self, x: &[f64]) {
+        let dim = self.nw + self.m;
+        let y = &mut self.residual;
+        for ((yi, &v), &xi) in y.iter_mut().zip(&self.values[..dim]).zip(x) {
+            *yi = v * xi;
+        }
+        let p = &self.pattern;
+        for ((&r, &c), &v) in p.rows[dim..]
+            .iter()
+            .zip(&p.cols[dim..])
+            .zip(&self.values[dim..])
+        {
+            y[r] += v * x[c];
+            y[c] += v * x[r];
+        }
+    }
+
     /// Solves `K sol = rhs` in place with up to `max_refinement` steps of
     /// iterative refinement against the assembled matrix without the static
     /// regularisation (the inertia-correction terms `δ_w`, `δ_c` stay).
@@ -429,8 +451,7 @@ impl Kkt {
         let scale = 1.0 + self.rhs_copy.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         let mut previous_worst = f64::INFINITY;
         for _ in 0..max_refinement {
-            self.pattern
-                .symmetric_matvec(&self.values, rhs, &mut self.residual);
+            self.matvec(rhs);
             let mut worst = 0.0f64;
             for (i, (r, b)) in self.residual.iter_mut().zip(&self.rhs_copy).enumerate() {
                 let static_part = if i < self.nw {
