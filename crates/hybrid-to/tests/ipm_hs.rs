@@ -26,8 +26,19 @@ fn matches(f: f64, f_star: f64) -> bool {
 
 #[test]
 fn every_visible_hs_problem_is_solved_to_the_published_optimum() {
+    solve_set(IpmSettings::default());
+}
+
+#[test]
+fn degenerate_hessian_start_solves_the_set_too() {
+    let mut settings = IpmSettings::default();
+    settings.degenerate_hessian_start = true;
+    solve_set(settings);
+}
+
+fn solve_set(settings: IpmSettings) {
     let Some(problems) = problems() else { return };
-    let mut solver = IpmSolver::new(IpmSettings::default()).unwrap();
+    let mut solver = IpmSolver::new(settings).unwrap();
     let mut failures = Vec::new();
     let (mut ours, mut theirs) = (0usize, 0usize);
     println!(

@@ -83,6 +83,9 @@ pub(crate) struct Kkt {
     degenerate_iterations: usize,
     /// A dual regularisation alone once failed to remove a zero pivot.
     delta_c_alone_fails: bool,
+    /// Whether a degenerate Hessian switches to always-perturbed starts
+    /// ([`super::IpmSettings::degenerate_hessian_start`]).
+    pub detect_degeneracy: bool,
     /// Static regularisation in use (0: none, block-respecting order).
     static_reg: f64,
     residual: Vec<f64>,
@@ -170,6 +173,7 @@ impl Kkt {
             hessian: Degeneracy::Unknown,
             degenerate_iterations: 0,
             delta_c_alone_fails: false,
+            detect_degeneracy: false,
             static_reg: STATIC_REGULARISATION,
             residual: vec![0.0; dim],
             correction: vec![0.0; dim],
@@ -305,12 +309,12 @@ impl Kkt {
     /// Factorises with Ipopt's inertia correction: the inertia must be
     /// `(nw, m, 0)`. Returns `None` when `δ_w` exceeds `max_delta_w`.
     ///
-    /// As Ipopt's perturbation handler, the first trial is unperturbed
-    /// unless the Hessian has been found degenerate (it needed `δ_w > 0` in
-    /// each of the first [`DEGEN_ITERS_MAX`] iterations); then every
-    /// iteration starts from `max(δ_min, κ_w⁻ δ_w^last)`. A dual
-    /// regularisation alone is tried on a zero pivot only until it has once
-    /// failed to remove one.
+    /// The first trial is unperturbed unless degeneracy detection is on
+    /// and the Hessian has been found degenerate (as Ipopt's perturbation
+    /// handler: it needed `δ_w > 0` in each of the first [`DEGEN_ITERS_MAX`]
+    /// iterations); then every iteration starts from
+    /// `max(δ_min, κ_w⁻ δ_w^last)`. A dual regularisation alone is tried on a
+    /// zero pivot only until it has once failed to remove one.
     pub fn factor_with_correction(
         &mut self,
         input: &KktInput<'_>,
@@ -407,7 +411,7 @@ impl Kkt {
                 self.hessian = Degeneracy::Regular;
             } else {
                 self.degenerate_iterations += 1;
-                if self.degenerate_iterations >= DEGEN_ITERS_MAX {
+                if self.degenerate_iterations >= DEGEN_ITERS_MAX && self.detect_degeneracy {
                     self.hessian = Degeneracy::Degenerate;
                 }
             }

@@ -230,6 +230,7 @@ impl IpmSolver {
                 }
             },
         };
+        ws.kkt.detect_degeneracy = settings.degenerate_hessian_start;
         if let Err(e) = ws.kkt.configure(settings.kkt_static_regularisation) {
             tracing::warn!(target: "hybrid_to::ipm", "KKT analysis failed: {e}");
             return invalid_solution(&dims, start, t0, None);

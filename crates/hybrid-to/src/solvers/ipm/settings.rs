@@ -121,6 +121,16 @@ pub struct IpmSettings {
     /// full method if that fails (default true; see the module docs).
     #[serde(default = "default_true")]
     pub square_newton: bool,
+    /// Ipopt's degenerate-Hessian rule in the inertia correction: once the
+    /// first 3 iterations all needed `δ_w > 0`, every iteration starts from
+    /// `κ_w⁻ δ_w^last` instead of trying `δ_w = 0` first (default false).
+    /// It saves factorisations on problems whose Hessian block is
+    /// structurally singular (reference MMTO aware A, cold: 118 instead of
+    /// 210 factorisations, 77 instead of 84 iterations) but keeps
+    /// regularising where `δ_w = 0` would do, which made warm starts of the
+    /// reference MMTO fail more often (54 instead of 62 of 80 solved).
+    #[serde(default)]
+    pub degenerate_hessian_start: bool,
 }
 
 fn default_true() -> bool {
@@ -165,6 +175,7 @@ impl Default for IpmSettings {
             max_hessian_perturbation: 1e40,
             print_iterations: false,
             square_newton: true,
+            degenerate_hessian_start: false,
         }
     }
 }
