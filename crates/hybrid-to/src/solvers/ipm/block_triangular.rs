@@ -50,6 +50,18 @@ struct Couplings {
     value: Vec<f64>,
 }
 
+impl Couplings {
+    /// `(row in block, earlier column, value)` of block `b`'s couplings.
+    fn of<'a>(&'a self, b: &Block) -> impl Iterator<Item = (usize, usize, f64)> + 'a {
+        let range = b.couplings.clone();
+        self.row[range.clone()]
+            .iter()
+            .zip(&self.col[range.clone()])
+            .zip(&self.value[range])
+            .map(|((&t, &c), &v)| (t, c, v))
+    }
+}
+
 /// The block-triangular structure and factor of a square Jacobian.
 #[derive(Debug, Clone)]
 pub(crate) struct BlockTriangular {
@@ -241,13 +253,7 @@ impl BlockTriangular {
             for (v, &row) in rhs.iter_mut().zip(&b.rows) {
                 *v = r[row];
             }
-            let c = &self.couplings;
-            let range = b.couplings.clone();
-            for ((&t, &col), &v) in c.row[range.clone()]
-                .iter()
-                .zip(&c.col[range.clone()])
-                .zip(&c.value[range])
-            {
+            for (t, col, v) in self.couplings.of(b) {
                 rhs[t] -= v * dx[col];
             }
             let a = &self.dense[b.offset..b.offset + size * size];
@@ -276,13 +282,7 @@ impl BlockTriangular {
             for (&v, &row) in rhs.iter().zip(&b.rows) {
                 y[row] = v;
             }
-            let c = &self.couplings;
-            let range = b.couplings.clone();
-            for ((&t, &col), &v) in c.row[range.clone()]
-                .iter()
-                .zip(&c.col[range.clone()])
-                .zip(&c.value[range])
-            {
+            for (t, col, v) in self.couplings.of(b) {
                 q[col] -= v * y[b.rows[t]];
             }
             end = start;
