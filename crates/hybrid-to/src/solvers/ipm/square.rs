@@ -254,16 +254,21 @@ fn newton(
     let mut iter = 0;
     let mut record = IterationRecord::default();
     loop {
+        // With a constant objective `y = 0` needs no factor, and the
+        // converged iterate none at all.
         let t = Instant::now();
-        let factored = factor.factor(&ws.cur.jacobian);
-        let measures = factored.then(|| multipliers_and_measures(ws, factor, &scaled));
+        let mut factored = false;
+        if ws.cur.gradient.iter().any(|&g| g != 0.0) {
+            if !factor.factor(&ws.cur.jacobian) {
+                return SquareOutcome::Fallback {
+                    iterations: iter,
+                    reason: "singular Jacobian block",
+                };
+            }
+            factored = true;
+        }
+        let measures = multipliers_and_measures(ws, factor, &scaled);
         linear_time += t.elapsed();
-        let Some(measures) = measures else {
-            return SquareOutcome::Fallback {
-                iterations: iter,
-                reason: "singular Jacobian block",
-            };
-        };
         record.iter = iter;
         record.objective = ws.cur.objective / scaled.objective_scale;
         record.inf_pr = measures.primal;
@@ -299,6 +304,12 @@ fn newton(
         }
         // Newton step J dx = −c.
         let t = Instant::now();
+        if !factored && !factor.factor(&ws.cur.jacobian) {
+            return SquareOutcome::Fallback {
+                iterations: iter,
+                reason: "singular Jacobian block",
+            };
+        }
         factor.solve(&ws.c, &mut ws.dx);
         ws.dx.iter_mut().for_each(|d| *d = -*d);
         linear_time += t.elapsed();
@@ -423,7 +434,8 @@ fn residual(g: &[f64], target: &[f64], c: &mut [f64]) {
     }
 }
 
-/// Solves `Jᵀ y = −∇f` with the current factor and measures the iterate.
+/// Solves `Jᵀ y = −∇f` with the current factor (not used when `∇f = 0`)
+/// and measures the iterate.
 fn multipliers_and_measures(
     ws: &mut SquareWorkspace,
     factor: &mut BlockTriangular,
