@@ -114,6 +114,27 @@ pub struct IpmSettings {
     /// Log one line per iteration at `tracing` level INFO (default false:
     /// lines are then at DEBUG).
     pub print_iterations: bool,
+    /// Square problems (all constraints equalities, as many as the free
+    /// variables, no bounds on those: a transcribed initial value problem)
+    /// are solved by Newton's method on the constraints with a
+    /// block-triangular factorisation of the Jacobian, falling back to the
+    /// full method if that fails (default true; see the module docs).
+    #[serde(default = "default_true")]
+    pub square_newton: bool,
+    /// Ipopt's degenerate-Hessian rule in the inertia correction: once the
+    /// first 3 iterations all needed `δ_w > 0`, every iteration starts from
+    /// `κ_w⁻ δ_w^last` instead of trying `δ_w = 0` first (default false).
+    /// It saves factorisations on problems whose Hessian block is
+    /// structurally singular (reference MMTO aware A, cold: 118 instead of
+    /// 210 factorisations, 77 instead of 84 iterations) but keeps
+    /// regularising where `δ_w = 0` would do, which made warm starts of the
+    /// reference MMTO fail more often (54 instead of 62 of 80 solved).
+    #[serde(default)]
+    pub degenerate_hessian_start: bool,
+}
+
+fn default_true() -> bool {
+    true
 }
 
 impl Default for IpmSettings {
@@ -153,6 +174,8 @@ impl Default for IpmSettings {
             warm_start_mu_init: 1e-4,
             max_hessian_perturbation: 1e40,
             print_iterations: false,
+            square_newton: true,
+            degenerate_hessian_start: false,
         }
     }
 }
