@@ -1,13 +1,15 @@
 //! Interior-point solver on the COPS hanging chain, N = 100 … 1600, tol 1e-8.
 //!
-//! Prints, per N, the median wall time of a solve, the time per iteration,
-//! the iteration count and the objective, and the fitted exponent of time
-//! vs N; then runs the criterion measurements.
+//! Prints, per N and KKT factorisation (the default simplicial one with
+//! static regularisation; the supernodal one with exact inertia and none),
+//! the median wall time of a solve, the time per iteration, the iteration
+//! count and the objective, and the fitted exponent of time vs N; then runs
+//! the criterion measurements.
 //! `cargo bench -p hybrid-to --bench ipm_chain`
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use hybrid_to::problems::hanging_chain;
-use hybrid_to::{IpmSettings, IpmSolver, SolveStatus};
+use hybrid_to::{IpmSettings, IpmSolver, KktFactorisation, SolveStatus};
 use std::time::{Duration, Instant};
 
 const SIZES: [usize; 5] = [100, 200, 400, 800, 1600];
@@ -32,8 +34,17 @@ fn exponent(points: &[(f64, f64)]) -> f64 {
     num / den
 }
 
-fn table() {
-    println!("hanging chain, IPM, tol 1e-8 (median of 11 solves)");
+/// The two KKT set-ups compared: name and settings.
+fn setups() -> [(&'static str, IpmSettings); 2] {
+    let simplicial = IpmSettings::default();
+    let mut supernodal = IpmSettings::default();
+    supernodal.kkt_factorisation = KktFactorisation::Supernodal;
+    supernodal.kkt_static_regularisation = 0.0;
+    [("simplicial", simplicial), ("supernodal", supernodal)]
+}
+
+fn table(name: &str, settings: &IpmSettings) {
+    println!("hanging chain, IPM, tol 1e-8, {name} KKT factorisation (median of 11 solves)");
     println!(
         "{:>6} {:>10} {:>12} {:>6} {:>14} {:>8}",
         "N", "solve ms", "ms/iter", "iters", "objective", "status"
@@ -42,7 +53,7 @@ fn table() {
     let mut per_iter = Vec::new();
     for &n in &SIZES {
         let mut chain = hanging_chain(n).expect("chain builds");
-        let mut solver = IpmSolver::new(IpmSettings::default()).expect("settings");
+        let mut solver = IpmSolver::new(settings.clone()).expect("settings");
         let sol = solver.solve(&mut chain);
         let times: Vec<f64> = (0..11)
             .map(|_| {
@@ -76,15 +87,21 @@ fn table() {
 }
 
 fn bench(c: &mut Criterion) {
-    table();
+    for (name, settings) in setups() {
+        table(name, &settings);
+    }
     let mut group = c.benchmark_group("ipm_hanging_chain");
     group.warm_up_time(Duration::from_secs(1));
     group.measurement_time(Duration::from_secs(3));
     group.sample_size(10);
-    for &n in &SIZES {
-        let mut chain = hanging_chain(n).expect("chain builds");
-        let mut solver = IpmSolver::new(IpmSettings::default()).expect("settings");
-        group.bench_function(format!("N={n}"), |b| b.iter(|| solver.solve(&mut chain)));
+    for (name, settings) in setups() {
+        for &n in &SIZES {
+            let mut chain = hanging_chain(n).expect("chain builds");
+            let mut solver = IpmSolver::new(settings.clone()).expect("settings");
+            group.bench_function(format!("{name}/N={n}"), |b| {
+                b.iter(|| solver.solve(&mut chain))
+            });
+        }
     }
     group.finish();
 }

@@ -37,6 +37,6 @@ pub use nlp::{
     SparsityPattern,
 };
 pub use solution::{KktErrors, Solution, SolveStatus, Timings};
-pub use solvers::ipm::{BarrierStrategy, IpmSettings, IpmSolver};
+pub use solvers::ipm::{BarrierStrategy, IpmSettings, IpmSolver, KktFactorisation};
 pub use solvers::qp::{ActiveSetQp, ActiveSetSettings, ActiveSetStatus};
 pub use solvers::sqp::{HessianMode, RtiReport, SqpError, SqpRti, SqpSettings, SqpSolver};

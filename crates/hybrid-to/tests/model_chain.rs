@@ -63,3 +63,34 @@ fn chain_optimum_matches_cops() {
         "{result:?}"
     );
 }
+
+#[test]
+fn supernodal_kkt_with_exact_inertia_solves_the_chain_to_the_same_optimum() {
+    use hybrid_to::{IpmSettings, IpmSolver, KktFactorisation, SolveStatus};
+    let mut default = IpmSettings::default();
+    default.tol = 1e-8;
+    let mut exact = default.clone();
+    exact.kkt_factorisation = KktFactorisation::Supernodal;
+    exact.kkt_static_regularisation = 0.0;
+    for n in [100, 200] {
+        let mut chain = hanging_chain(n).expect("chain");
+        let reference = IpmSolver::new(default.clone())
+            .expect("settings")
+            .solve(&mut chain);
+        let mut solver = IpmSolver::new(exact.clone()).expect("settings");
+        let solution = solver.solve(&mut chain);
+        assert_eq!(solution.status, SolveStatus::Solved, "N = {n}");
+        assert_eq!(reference.status, SolveStatus::Solved, "N = {n}");
+        assert!(
+            (solution.objective - reference.objective).abs() < 1e-7,
+            "N = {n}: {} vs {}",
+            solution.objective,
+            reference.objective
+        );
+        let stats = solver.linear_algebra_stats().expect("stats");
+        assert!(stats.factor_nnz > 0 && stats.factorizations >= solution.iterations);
+        // A second solve reuses the analysis and gives the same answer.
+        let again = solver.solve(&mut chain);
+        assert!((again.objective - solution.objective).abs() < 1e-10);
+    }
+}

@@ -10,8 +10,11 @@
 //! ```
 
 use super::layout::Layout;
+use super::settings::KktFactorisation;
 use crate::linalg::ordering::NodeClass;
-use crate::linalg::{Inertia, LinSolveError, SimplicialLdlt, SymmetricFactor, SymmetricPattern};
+use crate::linalg::{
+    Inertia, LinSolveError, SimplicialLdlt, SupernodalLdlt, SymmetricFactor, SymmetricPattern,
+};
 use crate::nlp::NlpDims;
 use std::collections::HashMap;
 
@@ -76,6 +79,8 @@ pub(crate) struct Kkt {
     jac_slot: Vec<usize>,
     slack_slot: Vec<(usize, usize)>,
     factor: SimplicialLdlt,
+    /// The supernodal backend when selected ([`KktFactorisation::Supernodal`]).
+    supernodal: Option<SupernodalLdlt>,
     delta_w_last: f64,
     /// Whether the Hessian block needs a primal regularisation throughout.
     hessian: Degeneracy,
@@ -169,6 +174,7 @@ impl Kkt {
             jac_slot,
             slack_slot,
             factor,
+            supernodal: None,
             delta_w_last: 0.0,
             hessian: Degeneracy::Unknown,
             degenerate_iterations: 0,
@@ -187,6 +193,9 @@ impl Kkt {
 
     /// Stored entries of the factor `L` (below the diagonal).
     pub fn factor_nnz(&self) -> usize {
+        if let Some(f) = &self.supernodal {
+            return f.factor_nnz();
+        }
         self.factor.factor_nnz()
     }
 
@@ -210,7 +219,27 @@ impl Kkt {
     /// 0 every constraint row is eliminated after its variables (the
     /// block-respecting order: safe without regularisation, but it fills
     /// far more).
-    pub fn configure(&mut self, static_reg: f64) -> Result<(), LinSolveError> {
+    pub fn configure(
+        &mut self,
+        static_reg: f64,
+        factorisation: KktFactorisation,
+    ) -> Result<(), LinSolveError> {
+        match (factorisation, self.supernodal.is_some()) {
+            (KktFactorisation::Supernodal, false) => {
+                // Its own pairing of zero-diagonal nodes replaces the
+                // simplicial backend's deferrals; kept across solves.
+                let mut f = SupernodalLdlt::new();
+                f.analyse(&self.pattern)?;
+                self.stats.analyses += 1;
+                self.supernodal = Some(f);
+            }
+            (KktFactorisation::Simplicial, true) => self.supernodal = None,
+            _ => {}
+        }
+        if self.supernodal.is_some() {
+            self.static_reg = static_reg;
+            return Ok(());
+        }
         // Deferred pivots are kept: they are a structural fix (a variable
         // with a zero diagonal), and forgetting them made every solve of the
         // exact mode redo the same re-analyses.
@@ -272,6 +301,9 @@ impl Kkt {
     /// [`Self::configure`] changes the mode).
     fn factor_once(&mut self) -> Result<Inertia, LinSolveError> {
         self.stats.factorizations += 1;
+        if let Some(f) = &mut self.supernodal {
+            return f.factor(&self.values);
+        }
         let mut inertia = self.factor.factor(&self.values)?;
         let mut deferrals = 0;
         // Under the plain AMD order of the statically regularised mode every
@@ -451,7 +483,10 @@ impl Kkt {
     pub fn solve(&mut self, rhs: &mut [f64], max_refinement: usize) -> Result<(), LinSolveError> {
         self.rhs_copy.copy_from_slice(rhs);
         self.stats.solves += 1;
-        self.factor.solve_in_place(rhs)?;
+        match &self.supernodal {
+            Some(f) => f.solve_in_place(rhs)?,
+            None => self.factor.solve_in_place(rhs)?,
+        }
         let scale = 1.0 + self.rhs_copy.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         let mut previous_worst = f64::INFINITY;
         for _ in 0..max_refinement {
@@ -474,7 +509,10 @@ impl Kkt {
             previous_worst = worst;
             self.correction.copy_from_slice(&self.residual);
             self.stats.solves += 1;
-            self.factor.solve_in_place(&mut self.correction)?;
+            match &self.supernodal {
+                Some(f) => f.solve_in_place(&mut self.correction)?,
+                None => self.factor.solve_in_place(&mut self.correction)?,
+            }
             for (x, c) in rhs.iter_mut().zip(&self.correction) {
                 *x += c;
             }

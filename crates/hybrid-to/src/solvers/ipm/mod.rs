@@ -69,7 +69,7 @@ mod steps;
 mod workspace;
 
 pub use log::IterationRecord;
-pub use settings::{BarrierStrategy, IpmSettings, SettingsError};
+pub use settings::{BarrierStrategy, IpmSettings, KktFactorisation, SettingsError};
 
 use crate::nlp::{EvalOutput, Iterate, Nlp, NlpBounds, NlpDims};
 use crate::solution::{KktErrors, Solution, SolveStatus, Timings};
@@ -231,7 +231,10 @@ impl IpmSolver {
             },
         };
         ws.kkt.detect_degeneracy = settings.degenerate_hessian_start;
-        if let Err(e) = ws.kkt.configure(settings.kkt_static_regularisation) {
+        if let Err(e) = ws.kkt.configure(
+            settings.kkt_static_regularisation,
+            settings.kkt_factorisation,
+        ) {
             tracing::warn!(target: "hybrid_to::ipm", "KKT analysis failed: {e}");
             return invalid_solution(&dims, start, t0, None);
         }

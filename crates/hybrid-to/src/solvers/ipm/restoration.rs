@@ -286,7 +286,11 @@ pub(crate) fn restore(
         },
     };
     resto_ws.set_bounds(&resto_nlp.bounds, s.bound_relax_factor);
-    if resto_ws.kkt.configure(s.kkt_static_regularisation).is_err() {
+    if resto_ws
+        .kkt
+        .configure(s.kkt_static_regularisation, s.kkt_factorisation)
+        .is_err()
+    {
         return stop(SolveStatus::NumericalFailure, 0, None);
     }
     resto_ws.log.clear();

@@ -19,6 +19,23 @@ pub enum BarrierStrategy {
     Adaptive,
 }
 
+/// Which sparse `L D Lᵀ` factorises the KKT matrix.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[non_exhaustive]
+pub enum KktFactorisation {
+    /// [`crate::linalg::SimplicialLdlt`]: 1×1 pivots on a fill-reducing
+    /// order; fastest per factorisation on trajectory problems, exact inertia
+    /// only with the static regularisation's help.
+    #[default]
+    Simplicial,
+    /// [`crate::linalg::SupernodalLdlt`]: 1×1 and 2×2 (Bunch–Kaufman) pivots
+    /// inside supernodes, so the inertia is exact without static
+    /// regularisation; use it with `kkt_static_regularisation = 0` on
+    /// problems with many linear-only variables (the hanging chain N = 800:
+    /// 13 instead of 32 iterations), at a higher cost per factorisation.
+    Supernodal,
+}
+
 /// A setting is out of its valid range.
 #[derive(Debug, Clone, PartialEq, Error)]
 #[error("invalid IPM setting `{name}`: {reason}")]
@@ -131,6 +148,9 @@ pub struct IpmSettings {
     /// reference MMTO fail more often (54 instead of 62 of 80 solved).
     #[serde(default)]
     pub degenerate_hessian_start: bool,
+    /// The KKT factorisation (default [`KktFactorisation::Simplicial`]).
+    #[serde(default)]
+    pub kkt_factorisation: KktFactorisation,
 }
 
 fn default_true() -> bool {
@@ -175,6 +195,7 @@ impl Default for IpmSettings {
             max_hessian_perturbation: 1e40,
             print_iterations: false,
             square_newton: true,
+            kkt_factorisation: KktFactorisation::Simplicial,
             degenerate_hessian_start: false,
         }
     }
