@@ -169,13 +169,7 @@ impl PlannerHost {
             .collect();
         let input = perception.perceive_state(t_ready, &state, &arms)?.input;
         let primed = match self {
-            Self::Inline(planner) => {
-                let primed = planner.prime(&input);
-                if primed.as_ref().is_ok_and(|s| !s.converged) {
-                    planner.reset();
-                }
-                primed
-            }
+            Self::Inline(planner) => planner.prime(&input),
             Self::Background(worker) => worker.prime(input)?,
         };
         primed.map_err(|e| PipelineError::input("stored guess", e.to_string()))?;

@@ -176,13 +176,7 @@ fn serve(
     };
     while let Ok(request) = inbox.recv() {
         let reply = match request {
-            Request::Prime(input) => {
-                let primed = planner.prime(&input);
-                if primed.as_ref().is_ok_and(|s| !s.converged) {
-                    planner.reset();
-                }
-                Reply::Primed(primed)
-            }
+            Request::Prime(input) => Reply::Primed(planner.prime(&input)),
             Request::Plan(input) => {
                 let start = Instant::now();
                 let result = planner.plan(&input);

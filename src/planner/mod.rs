@@ -329,7 +329,8 @@ impl Planner {
     /// (as the paper's stored guesses): the model is compiled and the first real plan
     /// needs a few warm iterations instead of a cold solve. When the warm solve from a
     /// stored guess fails, that plan falls back to a cold solve. A different model
-    /// structure (environment, sizes) discards the guess.
+    /// structure (environment, sizes) discards the guess, and a priming solve that
+    /// does not converge leaves none (the next plan is then cold).
     ///
     /// # Errors
     /// As [`Self::plan`].
