@@ -38,7 +38,7 @@ use nalgebra::SMatrix;
 use super::correction::Innovation;
 use super::settings::EkfSettings;
 use super::{pose_residual, Estimate};
-use crate::dynamics::{Dynamics, ProjectionRows, SHORT_STEP};
+use crate::dynamics::{Dynamics, SHORT_STEP};
 use crate::error::{EstimationError, Result};
 use crate::measurement::ValidPose;
 use crate::sparse::{congruence_dense, Square};
@@ -190,39 +190,34 @@ impl TangentBasis {
     }
 
     /// `S J_p M T` for a 12 x 12 map `m` (a flow Jacobian) from this tangent space into the
-    /// error space at a state whose basis eliminates the same axis, with `J_p` the tether
-    /// projection's Jacobian (identity but for the position and velocity rows `rows`;
-    /// `None`: the identity). Column by column: `g = (M T)[:, b]` is three columns of `m`;
-    /// the kept rows of `J_p g` are entries of `g` but for the four moved position and
-    /// velocity rows, read from `J_rows g` (all branch-free gathers).
-    pub(super) fn reduce(&self, m: &Covariance, rows: Option<&ProjectionRows>) -> Tangent {
+    /// error space at a state whose basis eliminates the same axis. `c`: the constraint
+    /// Jacobian `C'` at the projected state, standing for the tether projection's Jacobian
+    /// `J_p = I - N C'` (`None`: `m` already includes it, `J_p = I`).
+    ///
+    /// Why `J_p = I - N C'`: the projection moves the COM along the tether direction `n`
+    /// and removes the attachment point's velocity along `n`, so with `N = [n in the
+    /// position rows, n in the velocity rows]` (12 x 2, `C' N = I` because
+    /// `g . n = 0`) its Jacobian at a state on the constraint is exactly `I - N C'`. The
+    /// raw RK4 state is off the constraint only by the step's rounding-level drift `e`
+    /// (the exact flow keeps the constraint), which enters `J_p` as `O(e)`: the length
+    /// error `beta = (L - |d|) / |d|` and the rate `n . da/dt` (3e-11 relative to the
+    /// product over a 4 ms step, `tests` below). So `S J_p M T = S M T - (S N) (C' M T)`: two dot products per column instead
+    /// of the projection's 3 x 12 position and velocity rows.
+    ///
+    /// Column by column: `g = (M T)[:, b]` is three columns of `m`; the kept rows are
+    /// gathered and the kept position and velocity rows corrected by `n_i (C' g)`.
+    pub(super) fn reduce(&self, m: &Covariance, c: Option<&ConstraintJacobian>) -> Tangent {
         let [d0, d1] = self.dropped();
-        // The moved rows: the kept position axes, then the kept velocity axes.
-        let axes = KEPT_AXES.get(self.axis).copied().unwrap_or([0, 1]);
-        // Columns of the stacked 4 x 12 moved rows of J_p.
-        let mut j_cols = [[0.0; 4]; 12];
-        if let Some(r) = rows {
-            for (c, col) in j_cols.iter_mut().enumerate() {
-                for (slot, &i) in axes.iter().enumerate() {
-                    col[slot] = r.position[(i, c)];
-                    col[2 + slot] = r.velocity[(i, c)];
-                }
-            }
-        }
-        // Where kept row a reads from in [g; J_rows g].
-        let source: [usize; NT] = std::array::from_fn(|a| {
-            let i = self.kept[a];
-            let slot = |axis: usize| usize::from(axes[1] == axis);
-            match (rows.is_some(), i) {
-                (true, 0..=2) => 12 + slot(i),
-                (true, 6..=8) => 14 + slot(i - 6),
-                _ => i,
-            }
-        });
         let slice = m.as_slice();
         let column = |k: usize| slice.get(12 * k..12 * k + 12).unwrap_or(&[]);
         let (c0, c1) = (column(d0), column(d1));
-        let moves = rows.is_some();
+        // Rows of C' (zero without a correction) and the kept axes of n.
+        let rows: [[f64; 12]; 2] = match c {
+            Some(c) => std::array::from_fn(|r| std::array::from_fn(|j| c[(r, j)])),
+            None => [[0.0; 12]; 2],
+        };
+        let axes = KEPT_AXES.get(self.axis).copied().unwrap_or([0, 1]);
+        let n_kept = axes.map(|i| rows[0][i]);
         let mut out = Tangent::zeros();
         for (b, out_col) in out.as_mut_slice().chunks_exact_mut(NT).enumerate() {
             let (m0, m1) = (self.eliminated[0][b], self.eliminated[1][b]);
@@ -230,19 +225,22 @@ impl TangentBasis {
             for (((x, a), u), v) in g.iter_mut().zip(column(self.kept[b])).zip(c0).zip(c1) {
                 *x = a + u * m0 + v * m1;
             }
-            let mut moved = [0.0; 4];
-            if moves {
-                for (gr, jc) in g.iter().zip(&j_cols) {
-                    for (acc, j) in moved.iter_mut().zip(jc) {
-                        *acc += j * gr;
-                    }
+            // C' g in two lanes (even and odd entries), which the compiler vectorises.
+            let mut cg = [[0.0; 2]; 2];
+            for (lanes, row) in cg.iter_mut().zip(&rows) {
+                for (r, x) in row.chunks_exact(2).zip(g.chunks_exact(2)) {
+                    lanes[0] += r[0] * x[0];
+                    lanes[1] += r[1] * x[1];
                 }
             }
-            let mut ext = [0.0; 16];
-            ext[..12].copy_from_slice(&g);
-            ext[12..].copy_from_slice(&moved);
-            for (o, &src) in out_col.iter_mut().zip(&source) {
-                *o = ext.get(src).copied().unwrap_or(0.0);
+            let (cg0, cg1) = (cg[0][0] + cg[0][1], cg[1][0] + cg[1][1]);
+            for (o, &i) in out_col.iter_mut().zip(&self.kept) {
+                *o = g.get(i).copied().unwrap_or(0.0);
+            }
+            // Kept slots: positions 0, 1 and velocities 5, 6.
+            for (slot, n) in n_kept.iter().enumerate() {
+                out_col[slot] -= n * cg0;
+                out_col[5 + slot] -= n * cg1;
             }
         }
         out
@@ -398,17 +396,17 @@ impl TetherStep<'_> {
             }
         };
         let (n, h) = self.dynamics.steps(dt);
-        let (state, flow) = if n == 1 && h <= SHORT_STEP {
+        let (state, c_next, flow) = if n == 1 && h <= SHORT_STEP {
             // One step: S J_p Phi T without forming J_p Phi.
             let (raw, phi) = self.dynamics.smooth_step_with_jacobian(&est.state, h);
-            let rows = self.dynamics.projection_rows(&raw);
-            let flow = basis.reduce(&phi, rows.as_ref());
-            (self.dynamics.project(&raw), flow)
+            let state = self.dynamics.project(&raw);
+            let c_next = self.dynamics.constraint_jacobian(&state)?;
+            (state, c_next, basis.reduce(&phi, Some(&c_next)))
         } else {
             let (state, f) = self.dynamics.flow_with_jacobian(&est.state, dt);
-            (state, basis.reduce(&f, None))
+            let c_next = self.dynamics.constraint_jacobian(&state)?;
+            (state, c_next, basis.reduce(&f, None))
         };
-        let c_next = self.dynamics.constraint_jacobian(&state)?;
         let next = TangentBasis::new(&c_next, basis.axis())?;
         let mut sigma = congruence_dense(&flow, &basis.gather(&est.covariance));
         sigma += next.conditioned_noise(&self.process_noise(dt), &c_next)?;
@@ -531,5 +529,54 @@ mod tests {
         };
         assert!((got - basis.gather(&dense)).abs().max() < 1e-15);
         assert_eq!(got, got.transpose());
+    }
+
+    /// `S J_p Phi T` from `C'` (no projection rows) equals the product with the projection's
+    /// full Jacobian, over one 4 ms step of a swing with an off-centre attachment and spin.
+    #[test]
+    fn reduction_through_the_constraint_equals_the_projection_jacobian() {
+        use crate::body::BodyModel;
+        use crate::environment::{Environment, Tether};
+        use nalgebra::{UnitQuaternion, Vector3};
+        let tether = Tether::new(
+            Vector3::new(0.0, 0.0, 4.2),
+            3.0,
+            Vector3::new(0.08, -0.05, 0.21),
+        );
+        let Ok(d) = Dynamics::new(&BodyModel::default(), &Environment::Tether(tether), 0.004)
+        else {
+            panic!("invalid model");
+        };
+        let orientation = UnitQuaternion::from_euler_angles(0.3, -0.25, 0.8);
+        let start = d.project(&RigidBodyState {
+            position: tether.anchor + Vector3::new(0.2, -0.5, -1.0).normalize() * 3.0
+                - orientation * tether.attachment,
+            orientation,
+            linear_velocity: Vector3::new(0.3, 1.5, -0.4),
+            angular_velocity: Vector3::new(0.4, -0.3, 2.2),
+        });
+        let (Some(c), (raw, phi)) = (
+            d.constraint_jacobian(&start),
+            d.smooth_step_with_jacobian(&start, 0.004),
+        ) else {
+            panic!("no constraint");
+        };
+        let Some(basis) = TangentBasis::new(&c, TangentBasis::axis_of(&c)) else {
+            panic!("no basis");
+        };
+        let next = d.project(&raw);
+        let Some(c_next) = d.constraint_jacobian(&next) else {
+            panic!("no constraint");
+        };
+        let full = basis.reduce(&(d.projection_jacobian(&raw) * phi), None);
+        let got = basis.reduce(&phi, Some(&c_next));
+        // The raw state's drift off the constraint enters as O(drift): 3e-11 here.
+        let err = (got - full).abs().max();
+        assert!(err < 1e-9 * full.abs().max(), "deviation {err:e}");
+        // Without the correction: off by the step Jacobian's truncation residue normal to
+        // the constraint (1.4e-7 here), which the projection removes.
+        let plain = basis.reduce(&phi, None);
+        let skipped = (plain - full).abs().max();
+        assert!(skipped > 1e-8 * full.abs().max(), "without: {skipped:e}");
     }
 }
