@@ -125,18 +125,11 @@ impl TangentBasis {
     /// `Sigma = S P S^T`, the kept block of `p` (the covariance of `delta` when `p` lies on
     /// this tangent space).
     pub(super) fn gather(&self, p: &Covariance) -> Tangent {
-        Tangent::from_fn(|i, j| p[(self.kept[i], self.kept[j])])
-    }
-
-    /// The error coordinates in the order kept, then eliminated.
-    fn order(&self) -> [usize; 12] {
-        let [d0, d1] = self.dropped();
-        std::array::from_fn(|i| {
-            self.kept
-                .get(i)
-                .copied()
-                .unwrap_or(if i == NT { d0 } else { d1 })
-        })
+        match self.axis {
+            0 => gather_on::<0>(p),
+            1 => gather_on::<1>(p),
+            _ => gather_on::<2>(p),
+        }
     }
 
     /// `P = T Sigma T^T` (exactly symmetric for a symmetric `sigma`). In the order kept,
@@ -151,41 +144,10 @@ impl TangentBasis {
 
     /// [`TangentBasis::expand`] into `p` (every entry written).
     pub(super) fn expand_into(&self, sigma: &Tangent, p: &mut Covariance) {
-        // u_r = Sigma m_r: the cross-covariances of the eliminated coordinates.
-        let mut u = [[0.0; NT]; 2];
-        for (u_r, m_r) in u.iter_mut().zip(&self.eliminated) {
-            for (col, &m) in sigma.as_slice().chunks_exact(NT).zip(m_r) {
-                for (acc, s) in u_r.iter_mut().zip(col) {
-                    *acc += s * m;
-                }
-            }
-        }
-        let dot =
-            |a: &[f64; NT], b: &[f64; NT]| -> f64 { a.iter().zip(b).map(|(x, y)| x * y).sum() };
-        let (m0, m1) = (&self.eliminated[0], &self.eliminated[1]);
-        let cross = dot(m0, &u[1]);
-        let corner = [[dot(m0, &u[0]), cross], [cross, dot(m1, &u[1])]];
-        let order = self.order();
-        let out = p.as_mut_slice();
-        let mut put = |i: usize, j: usize, x: f64| {
-            if let Some(slot) = out.get_mut(12 * j + i) {
-                *slot = x;
-            }
-        };
-        for (j, col) in sigma.as_slice().chunks_exact(NT).enumerate() {
-            let cj = order[j];
-            for (&ci, &x) in order.iter().zip(col) {
-                put(ci, cj, x);
-            }
-            for (r, u_r) in u.iter().enumerate() {
-                put(order[NT + r], cj, u_r[j]);
-                put(cj, order[NT + r], u_r[j]);
-            }
-        }
-        for (r, row) in corner.iter().enumerate() {
-            for (q, &x) in row.iter().enumerate() {
-                put(order[NT + r], order[NT + q], x);
-            }
+        match self.axis {
+            0 => expand_on::<0>(&self.eliminated, sigma, p),
+            1 => expand_on::<1>(&self.eliminated, sigma, p),
+            _ => expand_on::<2>(&self.eliminated, sigma, p),
         }
     }
 
@@ -207,43 +169,11 @@ impl TangentBasis {
     /// Column by column: `g = (M T)[:, b]` is three columns of `m`; the kept rows are
     /// gathered and the kept position and velocity rows corrected by `n_i (C' g)`.
     pub(super) fn reduce(&self, m: &Covariance, c: Option<&ConstraintJacobian>) -> Tangent {
-        let [d0, d1] = self.dropped();
-        let slice = m.as_slice();
-        let column = |k: usize| slice.get(12 * k..12 * k + 12).unwrap_or(&[]);
-        let (c0, c1) = (column(d0), column(d1));
-        // Rows of C' (zero without a correction) and the kept axes of n.
-        let rows: [[f64; 12]; 2] = match c {
-            Some(c) => std::array::from_fn(|r| std::array::from_fn(|j| c[(r, j)])),
-            None => [[0.0; 12]; 2],
-        };
-        let axes = KEPT_AXES.get(self.axis).copied().unwrap_or([0, 1]);
-        let n_kept = axes.map(|i| rows[0][i]);
-        let mut out = Tangent::zeros();
-        for (b, out_col) in out.as_mut_slice().chunks_exact_mut(NT).enumerate() {
-            let (m0, m1) = (self.eliminated[0][b], self.eliminated[1][b]);
-            let mut g = [0.0; 12];
-            for (((x, a), u), v) in g.iter_mut().zip(column(self.kept[b])).zip(c0).zip(c1) {
-                *x = a + u * m0 + v * m1;
-            }
-            // C' g in two lanes (even and odd entries), which the compiler vectorises.
-            let mut cg = [[0.0; 2]; 2];
-            for (lanes, row) in cg.iter_mut().zip(&rows) {
-                for (r, x) in row.chunks_exact(2).zip(g.chunks_exact(2)) {
-                    lanes[0] += r[0] * x[0];
-                    lanes[1] += r[1] * x[1];
-                }
-            }
-            let (cg0, cg1) = (cg[0][0] + cg[0][1], cg[1][0] + cg[1][1]);
-            for (o, &i) in out_col.iter_mut().zip(&self.kept) {
-                *o = g.get(i).copied().unwrap_or(0.0);
-            }
-            // Kept slots: positions 0, 1 and velocities 5, 6.
-            for (slot, n) in n_kept.iter().enumerate() {
-                out_col[slot] -= n * cg0;
-                out_col[5 + slot] -= n * cg1;
-            }
+        match self.axis {
+            0 => reduce_on::<0>(&self.eliminated, m, c),
+            1 => reduce_on::<1>(&self.eliminated, m, c),
+            _ => reduce_on::<2>(&self.eliminated, m, c),
         }
-        out
     }
 
     /// `T delta`.
@@ -347,6 +277,110 @@ impl TangentBasis {
         }
         Innovation::from_rows(hp, s, r, variances)
     }
+}
+
+/// [`TangentBasis::expand_into`] for the eliminated axis `K` (a compile-time constant, so
+/// every scattered entry has a fixed offset).
+fn expand_on<const K: usize>(eliminated: &[[f64; NT]; 2], sigma: &Tangent, p: &mut Covariance) {
+    // u_r = Sigma m_r: the cross-covariances of the eliminated coordinates.
+    let mut u = [[0.0; NT]; 2];
+    for (u_r, m_r) in u.iter_mut().zip(eliminated) {
+        for (col, &m) in sigma.as_slice().chunks_exact(NT).zip(m_r) {
+            for (acc, s) in u_r.iter_mut().zip(col) {
+                *acc += s * m;
+            }
+        }
+    }
+    let dot = |a: &[f64; NT], b: &[f64; NT]| -> f64 { a.iter().zip(b).map(|(x, y)| x * y).sum() };
+    let (m0, m1) = (&eliminated[0], &eliminated[1]);
+    let cross = dot(m0, &u[1]);
+    let corner = [[dot(m0, &u[0]), cross], [cross, dot(m1, &u[1])]];
+    let order = order_of(K);
+    let out = p.as_mut_slice();
+    let mut put = |i: usize, j: usize, x: f64| {
+        if let Some(slot) = out.get_mut(12 * j + i) {
+            *slot = x;
+        }
+    };
+    for (j, col) in sigma.as_slice().chunks_exact(NT).enumerate() {
+        let cj = order[j];
+        for (&ci, &x) in order.iter().zip(col) {
+            put(ci, cj, x);
+        }
+        for (r, u_r) in u.iter().enumerate() {
+            put(order[NT + r], cj, u_r[j]);
+            put(cj, order[NT + r], u_r[j]);
+        }
+    }
+    for (r, row) in corner.iter().enumerate() {
+        for (q, &x) in row.iter().enumerate() {
+            put(order[NT + r], order[NT + q], x);
+        }
+    }
+}
+
+/// [`TangentBasis::gather`] for the eliminated axis `K`.
+fn gather_on<const K: usize>(p: &Covariance) -> Tangent {
+    let kept = KEPT.get(K).copied().unwrap_or(KEPT[2]);
+    Tangent::from_fn(|i, j| p[(kept[i], kept[j])])
+}
+
+/// The error coordinates in the order kept, then eliminated, for the eliminated axis `k`.
+fn order_of(k: usize) -> [usize; 12] {
+    let kept = KEPT.get(k).copied().unwrap_or(KEPT[2]);
+    std::array::from_fn(|i| {
+        kept.get(i).copied().unwrap_or(if i == NT {
+            block::POSITION + k
+        } else {
+            block::LINEAR_VELOCITY + k
+        })
+    })
+}
+
+/// [`TangentBasis::reduce`] for the eliminated axis `K`.
+fn reduce_on<const K: usize>(
+    eliminated: &[[f64; NT]; 2],
+    m: &Covariance,
+    c: Option<&ConstraintJacobian>,
+) -> Tangent {
+    let (d0, d1) = (block::POSITION + K, block::LINEAR_VELOCITY + K);
+    let kept = KEPT.get(K).copied().unwrap_or(KEPT[2]);
+    let slice = m.as_slice();
+    let column = |k: usize| slice.get(12 * k..12 * k + 12).unwrap_or(&[]);
+    let (c0, c1) = (column(d0), column(d1));
+    // Rows of C' (zero without a correction) and the kept axes of n.
+    let rows: [[f64; 12]; 2] = match c {
+        Some(c) => std::array::from_fn(|r| std::array::from_fn(|j| c[(r, j)])),
+        None => [[0.0; 12]; 2],
+    };
+    let axes = KEPT_AXES.get(K).copied().unwrap_or([0, 1]);
+    let n_kept = axes.map(|i| rows[0][i]);
+    let mut out = Tangent::zeros();
+    for (b, out_col) in out.as_mut_slice().chunks_exact_mut(NT).enumerate() {
+        let (m0, m1) = (eliminated[0][b], eliminated[1][b]);
+        let mut g = [0.0; 12];
+        for (((x, a), u), v) in g.iter_mut().zip(column(kept[b])).zip(c0).zip(c1) {
+            *x = a + u * m0 + v * m1;
+        }
+        // C' g in two lanes (even and odd entries), which the compiler vectorises.
+        let mut cg = [[0.0; 2]; 2];
+        for (lanes, row) in cg.iter_mut().zip(&rows) {
+            for (r, x) in row.chunks_exact(2).zip(g.chunks_exact(2)) {
+                lanes[0] += r[0] * x[0];
+                lanes[1] += r[1] * x[1];
+            }
+        }
+        let (cg0, cg1) = (cg[0][0] + cg[0][1], cg[1][0] + cg[1][1]);
+        for (o, &i) in out_col.iter_mut().zip(&kept) {
+            *o = g.get(i).copied().unwrap_or(0.0);
+        }
+        // Kept slots: positions 0, 1 and velocities 5, 6.
+        for (slot, n) in n_kept.iter().enumerate() {
+            out_col[slot] -= n * cg0;
+            out_col[5 + slot] -= n * cg1;
+        }
+    }
+    out
 }
 
 /// The white-acceleration process noise `Q(dt)` by its non-zero entries.
