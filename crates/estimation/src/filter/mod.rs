@@ -211,7 +211,7 @@ impl Ekf {
                 return Err(EstimationError::NonIncreasingTime { t: pose.t, last });
             }
         }
-        if let Some(est) = self.estimate {
+        if let Some(est) = &self.estimate {
             if pose.t - est.t > self.settings.max_gap {
                 tracing::info!(gap = pose.t - est.t, "long gap: starting a new track");
                 self.estimate = None;

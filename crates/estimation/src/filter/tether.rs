@@ -188,17 +188,24 @@ impl TangentBasis {
         dx
     }
 
-    /// `S Q_c S^T`: the process noise conditioned on `C dx = 0` (`c` at the predicted
-    /// state), on the kept coordinates; `None` if `C Q C^T` is singular. `Q` is given by its
+    /// Adds `S Q_c S^T` to `sigma`: the process noise conditioned on `C dx = 0` (`c` at the
+    /// predicted state), on the kept coordinates; `None` (and `sigma` unchanged) if
+    /// `C Q C^T` is singular. `Q` is given by its
     /// diagonal `q.diagonal` and the entries `q.coupling[a] = Q[a, partner(a)]` with
     /// `partner(a) = (a + 6) % 12` (position with velocity, attitude with angular velocity:
     /// the white-acceleration noise couples nothing else). The eliminated pair
     /// `(dp_k, dv_k)` is a pair of partners, so every kept coordinate's partner is kept.
-    pub(super) fn conditioned_noise(
+    ///
+    /// `Q_c = Q - U G^-1 U^T` with `U = Q C^T`, `G = C Q C^T` (2 x 2): the rank-2 term by
+    /// column updates of the kept rows of `U`, then the lower triangle mirrored (the sum
+    /// stays exactly symmetric for a symmetric `sigma`). The kept coordinates are sorted
+    /// `(p, theta, v, omega)` with the same axes, so the partner of slot `i` is `i +- 5`.
+    pub(super) fn add_conditioned_noise(
         &self,
+        sigma: &mut Tangent,
         q: &ProcessNoise,
         c: &ConstraintJacobian,
-    ) -> Option<Tangent> {
+    ) -> Option<()> {
         let mut qc = [[0.0_f64; 2]; 12];
         for (a, row) in qc.iter_mut().enumerate() {
             let partner = (a + 6) % 12;
@@ -215,30 +222,33 @@ impl TangentBasis {
             }
         }
         let g_inv = g.try_inverse()?;
-        // -u_i^T G^-1 u_j for the kept rows u of Q C^T, on the lower triangle, mirrored.
-        let g_sym = [
+        let (g00, g01, g11) = (
             g_inv[(0, 0)],
             0.5 * (g_inv[(0, 1)] + g_inv[(1, 0)]),
             g_inv[(1, 1)],
+        );
+        let u: [[f64; NT]; 2] = std::array::from_fn(|r| self.kept.map(|k| qc[k][r]));
+        let v: [[f64; NT]; 2] = [
+            std::array::from_fn(|i| g00 * u[0][i] + g01 * u[1][i]),
+            std::array::from_fn(|i| g01 * u[0][i] + g11 * u[1][i]),
         ];
-        let mut out = Tangent::zeros();
-        for (j, &cj) in self.kept.iter().enumerate() {
-            let [u0, u1] = qc[cj];
-            let v = [g_sym[0] * u0 + g_sym[1] * u1, g_sym[1] * u0 + g_sym[2] * u1];
-            for (i, &ci) in self.kept.iter().enumerate().skip(j) {
-                let x = -(qc[ci][0] * v[0] + qc[ci][1] * v[1]);
-                out[(i, j)] = x;
-                out[(j, i)] = x;
+        for (j, col) in sigma.as_mut_slice().chunks_exact_mut(NT).enumerate() {
+            let (v0, v1) = (v[0][j], v[1][j]);
+            for ((x, a), b) in col.iter_mut().zip(&u[0]).zip(&u[1]) {
+                *x -= a * v0 + b * v1;
             }
         }
         for (i, &ci) in self.kept.iter().enumerate() {
-            out[(i, i)] += q.diagonal[ci];
-            let partner = (ci + 6) % 12;
-            if let Some(j) = self.kept.iter().position(|&k| k == partner) {
-                out[(i, j)] += q.coupling[ci];
+            sigma[(i, i)] += q.diagonal[ci];
+            let j = if i < 5 { i + 5 } else { i - 5 };
+            sigma[(i, j)] += q.coupling[ci];
+        }
+        for j in 0..NT {
+            for i in (j + 1)..NT {
+                sigma[(j, i)] = sigma[(i, j)];
             }
         }
-        Some(out)
+        Some(())
     }
 
     /// The pose innovation on `sigma`: `H_r = H T`, whose rows are unit rows of the kept
@@ -295,46 +305,39 @@ fn expand_on<const K: usize>(eliminated: &[[f64; NT]; 2], sigma: &Tangent, p: &m
     let (m0, m1) = (&eliminated[0], &eliminated[1]);
     let cross = dot(m0, &u[1]);
     let corner = [[dot(m0, &u[0]), cross], [cross, dot(m1, &u[1])]];
-    let order = order_of(K);
+    let kept = KEPT.get(K).copied().unwrap_or(KEPT[2]);
+    // A column of P: the kept entries in their three runs around the eliminated rows K
+    // and 6 + K (fixed lengths K, 5, 5 - K), and the two eliminated entries.
     let out = p.as_mut_slice();
-    let mut put = |i: usize, j: usize, x: f64| {
-        if let Some(slot) = out.get_mut(12 * j + i) {
-            *slot = x;
-        }
+    let mut write = |col: usize, kept_entries: &[f64], at_d0: f64, at_d1: f64| {
+        let (Some(dst), Some(src)) = (out.get_mut(12 * col..12 * col + 12), kept_entries.get(..NT))
+        else {
+            return;
+        };
+        let (head, rest) = dst.split_at_mut(K);
+        head.copy_from_slice(&src[..K]);
+        let (mid, tail) = rest.split_at_mut(6);
+        mid[0] = at_d0;
+        mid[1..].copy_from_slice(&src[K..K + 5]);
+        tail[0] = at_d1;
+        tail[1..].copy_from_slice(&src[K + 5..]);
     };
     for (j, col) in sigma.as_slice().chunks_exact(NT).enumerate() {
-        let cj = order[j];
-        for (&ci, &x) in order.iter().zip(col) {
-            put(ci, cj, x);
-        }
-        for (r, u_r) in u.iter().enumerate() {
-            put(order[NT + r], cj, u_r[j]);
-            put(cj, order[NT + r], u_r[j]);
-        }
+        write(kept[j], col, u[0][j], u[1][j]);
     }
-    for (r, row) in corner.iter().enumerate() {
-        for (q, &x) in row.iter().enumerate() {
-            put(order[NT + r], order[NT + q], x);
-        }
-    }
+    write(block::POSITION + K, &u[0], corner[0][0], corner[0][1]);
+    write(
+        block::LINEAR_VELOCITY + K,
+        &u[1],
+        corner[1][0],
+        corner[1][1],
+    );
 }
 
 /// [`TangentBasis::gather`] for the eliminated axis `K`.
 fn gather_on<const K: usize>(p: &Covariance) -> Tangent {
     let kept = KEPT.get(K).copied().unwrap_or(KEPT[2]);
     Tangent::from_fn(|i, j| p[(kept[i], kept[j])])
-}
-
-/// The error coordinates in the order kept, then eliminated, for the eliminated axis `k`.
-fn order_of(k: usize) -> [usize; 12] {
-    let kept = KEPT.get(k).copied().unwrap_or(KEPT[2]);
-    std::array::from_fn(|i| {
-        kept.get(i).copied().unwrap_or(if i == NT {
-            block::POSITION + k
-        } else {
-            block::LINEAR_VELOCITY + k
-        })
-    })
 }
 
 /// [`TangentBasis::reduce`] for the eliminated axis `K`.
@@ -443,7 +446,7 @@ impl TetherStep<'_> {
         };
         let next = TangentBasis::new(&c_next, basis.axis())?;
         let mut sigma = congruence_dense(&flow, &basis.gather(&est.covariance));
-        sigma += next.conditioned_noise(&self.process_noise(dt), &c_next)?;
+        next.add_conditioned_noise(&mut sigma, &self.process_noise(dt), &c_next)?;
         Some((state, next, sigma))
     }
 
@@ -558,7 +561,8 @@ mod tests {
         let g = c * q_full * c.transpose();
         let dense = q_full
             - q_full * c.transpose() * g.try_inverse().unwrap_or_else(SMatrix::zeros) * c * q_full;
-        let Some(got) = basis.conditioned_noise(&q, &c) else {
+        let mut got = Tangent::zeros();
+        let Some(()) = basis.add_conditioned_noise(&mut got, &q, &c) else {
             panic!("C Q C^T singular");
         };
         assert!((got - basis.gather(&dense)).abs().max() < 1e-15);
