@@ -128,12 +128,24 @@ pub(crate) fn congruence<const N: usize>(f: &Square<N>, p: &Square<N>) -> Square
 /// only the lower triangle is formed (`N (N + 1) / 2` dot products instead of `N^2` column
 /// updates), then mirrored. Below, two products of column updates (cheaper there).
 pub(crate) fn congruence_dense<const N: usize>(f: &Square<N>, p: &Square<N>) -> Square<N> {
+    let mut out = Square::<N>::zeros();
+    congruence_dense_into(f, p, &mut out);
+    out
+}
+
+/// [`congruence_dense`] written into `out` (every entry), so that the result is not moved
+/// on return.
+pub(crate) fn congruence_dense_into<const N: usize>(
+    f: &Square<N>,
+    p: &Square<N>,
+    out: &mut Square<N>,
+) {
     if N < 10 {
         // Small (the 6 x 6 halves): two products of column updates are cheaper.
         let g = mul_dense(f, p);
-        let mut out = mul_dense(&g, &f.transpose());
-        symmetrise(&mut out);
-        return out;
+        *out = mul_dense(&g, &f.transpose());
+        symmetrise(out);
+        return;
     }
     let f_rows: [[f64; N]; N] = std::array::from_fn(|j| std::array::from_fn(|k| f[(j, k)]));
     let mut g_rows = [[0.0; N]; N];
@@ -142,7 +154,6 @@ pub(crate) fn congruence_dense<const N: usize>(f: &Square<N>, p: &Square<N>) -> 
             axpy(row, p_col, s);
         }
     }
-    let mut out = Square::<N>::zeros();
     for (i, g_row) in g_rows.iter().enumerate() {
         for (j, f_row) in f_rows.iter().enumerate().take(i + 1) {
             let x: f64 = g_row.iter().zip(f_row).map(|(a, b)| a * b).sum();
@@ -150,7 +161,6 @@ pub(crate) fn congruence_dense<const N: usize>(f: &Square<N>, p: &Square<N>) -> 
             out[(j, i)] = x;
         }
     }
-    out
 }
 
 /// `a * b`, dense: every column of the product is a sum of columns of `a`.

@@ -210,7 +210,16 @@ impl Dynamics {
     /// `[a2 a0 + a3 b0, a1 W + a2 a1 + a3 b1, a0 + a2 a2 + a3 b2, a1 + a2 a3 + a3 b3]` and
     /// the same with `b` for the last: 19 products of 3 x 3 blocks instead of a 12 x 12
     /// product.
+    #[cfg(test)]
     fn short_step_jacobian(&self, mid: &RigidBodyState, h: f64) -> Covariance {
+        let mut f = Covariance::zeros();
+        self.short_step_jacobian_into(mid, h, &mut f);
+        f
+    }
+
+    /// [`Dynamics::short_step_jacobian`] written into `f` (every entry), so that the
+    /// 12 x 12 result is not moved on return.
+    fn short_step_jacobian_into(&self, mid: &RigidBodyState, h: f64, f: &mut Covariance) {
         let r = *mid.orientation.to_rotation_matrix().matrix();
         let blocks = |m: &Rows3| [0, 1, 2, 3].map(|k| m.fixed_view::<3, 3>(0, 3 * k).into_owned());
         let ([a0, a1, a2, a3], [b0, b1, b2, b3]) = match &self.environment {
@@ -250,13 +259,11 @@ impl Dynamics {
                 id + b3 * h + (b1 + b2 * a3 + b3 * b3) * h2,
             ],
         ];
-        let mut f = Covariance::zeros();
         for (i, row) in phi.iter().enumerate() {
             for (k, block) in row.iter().enumerate() {
                 f.fixed_view_mut::<3, 3>(3 * i, 3 * k).copy_from(block);
             }
         }
-        f
     }
 
     fn free_flight_rows(
@@ -573,6 +580,19 @@ impl Dynamics {
         }
     }
 
+    /// One RK4 step of `h <= SHORT_STEP` (no projection); its Jacobian `exp(h A)` at the
+    /// midpoint written into `f` (as [`Dynamics::smooth_step_with_jacobian`]).
+    pub(crate) fn short_step_with_jacobian_into(
+        &self,
+        s: &RigidBodyState,
+        h: f64,
+        f: &mut Covariance,
+    ) -> RigidBodyState {
+        let x = self.rk4(s, h);
+        self.short_step_jacobian_into(&midpoint(s, &x), h, f);
+        x
+    }
+
     /// One RK4 step of the smooth model (no projection) and its Jacobian: `exp(h A)` at the
     /// midpoint for short steps (`h <= SHORT_STEP`, the EKF's measurement period), RK4 on the
     /// variational equation with the stage states for longer ones (local error `O(h^5)`).
@@ -582,8 +602,9 @@ impl Dynamics {
         h: f64,
     ) -> (RigidBodyState, Covariance) {
         if h <= SHORT_STEP {
-            let x = self.rk4(s, h);
-            return (x, self.short_step_jacobian(&midpoint(s, &x), h));
+            let mut f = Covariance::zeros();
+            let x = self.short_step_with_jacobian_into(s, h, &mut f);
+            return (x, f);
         }
         let x0 = Raw::from_state(s);
         let k1 = self.derivative(&x0);

@@ -28,7 +28,9 @@ pub(super) struct Innovation<const N: usize, const M: usize> {
 }
 
 /// Lower Cholesky factor `l` of the M x M matrix `s` (lower triangle read) and the
-/// reciprocals of its diagonal; `None` unless `s` is positive definite.
+/// reciprocals of its diagonal; `None` unless `s` is positive definite. Inlined into its
+/// one caller so that the factor is not moved through the return value.
+#[inline(always)]
 fn cholesky<const M: usize>(s: &[[f64; M]; M]) -> Option<([[f64; M]; M], [f64; M])> {
     let mut l = [[0.0; M]; M];
     let mut inv_diag = [0.0; M];

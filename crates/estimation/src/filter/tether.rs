@@ -19,7 +19,10 @@
 //!   `Q_c = Q - Q C^T (C Q C^T)^-1 C Q`, which together equals conditioning
 //!   `F P F^T + Q` on the constraint.
 //!   One integration step (the 250 Hz case) forms `F_r = S J_p Phi T` directly from the
-//!   step's `Phi = I + hA + (hA)^2 / 2` and the projection's position and velocity rows.
+//!   step's `Phi = I + hA + (hA)^2 / 2` and the constraint Jacobian `C'` at the projected
+//!   state: on the constraint the projection's Jacobian is `J_p = I - N C'` (`N`: the
+//!   tether direction in the position and velocity rows), so
+//!   `S J_p Phi T = S Phi T - (S N) (C' Phi T)`, two dot products per column.
 //! * Pose update on `Sigma` with `H_r = H T` (five unit rows and the row of `dp_k`).
 //! * The corrected state is projected onto the constraint and `Sigma` carried over: the
 //!   kept coordinates unchanged, the eliminated ones re-derived from the constraint at the
@@ -41,7 +44,7 @@ use super::{pose_residual, Estimate};
 use crate::dynamics::{Dynamics, SHORT_STEP};
 use crate::error::{EstimationError, Result};
 use crate::measurement::ValidPose;
-use crate::sparse::{congruence_dense, Square};
+use crate::sparse::{congruence_dense_into, Square};
 use crate::state::{block, Covariance, ErrorVector, RigidBodyState};
 
 /// Dimension of the constraint's tangent space.
@@ -420,10 +423,16 @@ impl TetherStep<'_> {
         }
     }
 
-    /// The prediction on the tangent space: the state at `t`, the basis there and the
-    /// covariance of its tangent coordinates. `None` without a tether or when a basis
-    /// cannot be formed.
-    fn predict(&self, est: &Estimate, t: f64) -> Option<(RigidBodyState, TangentBasis, Tangent)> {
+    /// The prediction on the tangent space: the state at `t` and the basis there, with the
+    /// covariance of its tangent coordinates written into `sigma` (an out-parameter: the
+    /// matrices are not moved through return values). `None` without a tether or when a
+    /// basis cannot be formed.
+    fn predict(
+        &self,
+        est: &Estimate,
+        t: f64,
+        sigma: &mut Tangent,
+    ) -> Option<(RigidBodyState, TangentBasis)> {
         let dt = t - est.t;
         let basis = match self.cached {
             Some((state, basis)) if *state == est.state => *basis,
@@ -433,28 +442,32 @@ impl TetherStep<'_> {
             }
         };
         let (n, h) = self.dynamics.steps(dt);
+        let mut f = Covariance::zeros();
         let (state, c_next, flow) = if n == 1 && h <= SHORT_STEP {
             // One step: S J_p Phi T without forming J_p Phi.
-            let (raw, phi) = self.dynamics.smooth_step_with_jacobian(&est.state, h);
+            let raw = self
+                .dynamics
+                .short_step_with_jacobian_into(&est.state, h, &mut f);
             let state = self.dynamics.project(&raw);
             let c_next = self.dynamics.constraint_jacobian(&state)?;
-            (state, c_next, basis.reduce(&phi, Some(&c_next)))
+            (state, c_next, basis.reduce(&f, Some(&c_next)))
         } else {
             let (state, f) = self.dynamics.flow_with_jacobian(&est.state, dt);
             let c_next = self.dynamics.constraint_jacobian(&state)?;
             (state, c_next, basis.reduce(&f, None))
         };
         let next = TangentBasis::new(&c_next, basis.axis())?;
-        let mut sigma = congruence_dense(&flow, &basis.gather(&est.covariance));
-        next.add_conditioned_noise(&mut sigma, &self.process_noise(dt), &c_next)?;
-        Some((state, next, sigma))
+        congruence_dense_into(&flow, &basis.gather(&est.covariance), sigma);
+        next.add_conditioned_noise(sigma, &self.process_noise(dt), &c_next)?;
+        Some((state, next))
     }
 
     /// The tether's propagation on the tangent space (see the module documentation);
     /// `None` without a tether or when a basis cannot be formed (then the caller
     /// propagates the full covariance).
     pub(super) fn propagate(&self, est: &Estimate, t: f64) -> Option<Estimate> {
-        let (state, basis, sigma) = self.predict(est, t)?;
+        let mut sigma = Tangent::zeros();
+        let (state, basis) = self.predict(est, t, &mut sigma)?;
         let mut out = Estimate {
             t,
             state,
@@ -481,8 +494,9 @@ impl TetherStep<'_> {
         let failure = |step: &str| EstimationError::NumericalFailure {
             step: step.to_owned(),
         };
-        let (predicted, basis, mut sigma) = self
-            .predict(est, pose.t)
+        let mut sigma = Tangent::zeros();
+        let (predicted, basis) = self
+            .predict(est, pose.t, &mut sigma)
             .ok_or_else(|| failure("tether tangent space"))?;
         let (r, variances) = pose_residual(self.settings, &predicted, pose);
         let innovation = basis
