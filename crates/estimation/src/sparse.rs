@@ -147,19 +147,72 @@ pub(crate) fn congruence_dense_into<const N: usize>(
         symmetrise(out);
         return;
     }
+    // h = p f^T (= (f p)^T, p symmetric) by column updates: column j of h is the sum of
+    // the columns of p weighted by row j of f. Then f h = f p f^T on the lower triangle, two
+    // columns at a time ([`lower_pair`]), mirrored: exactly symmetric.
     let f_rows: [[f64; N]; N] = std::array::from_fn(|j| std::array::from_fn(|k| f[(j, k)]));
-    let mut g_rows = [[0.0; N]; N];
-    for (row, f_row) in g_rows.iter_mut().zip(&f_rows) {
+    let mut h = Square::<N>::zeros();
+    for (h_col, f_row) in h.as_mut_slice().chunks_exact_mut(N).zip(&f_rows) {
+        let mut acc = [0.0; N];
         for (p_col, &s) in p.as_slice().chunks_exact(N).zip(f_row) {
-            axpy(row, p_col, s);
+            axpy(&mut acc, p_col, s);
+        }
+        h_col.copy_from_slice(&acc);
+    }
+    lower_pair::<N, 0>(f, &h, out);
+    lower_pair::<N, 2>(f, &h, out);
+    lower_pair::<N, 4>(f, &h, out);
+    lower_pair::<N, 6>(f, &h, out);
+    lower_pair::<N, 8>(f, &h, out);
+    lower_pair::<N, 10>(f, &h, out);
+    for j in 12..N {
+        for i in j..N {
+            out[(i, j)] = (0..N).map(|k| f[(i, k)] * h[(k, j)]).sum();
         }
     }
-    for (i, g_row) in g_rows.iter().enumerate() {
-        for (j, f_row) in f_rows.iter().enumerate().take(i + 1) {
-            let x: f64 = g_row.iter().zip(f_row).map(|(a, b)| a * b).sum();
-            out[(i, j)] = x;
-            out[(j, i)] = x;
+    for j in 0..N {
+        for i in (j + 1)..N {
+            out[(j, i)] = out[(i, j)];
         }
+    }
+}
+
+/// Columns `J` and `J + 1` of `a b` from row `J` on, as column updates
+/// `acc += a[:, k] b[k, j]` over the rows `J..N` only. `J` is a constant so that the row
+/// range is fixed at compile time (vectorised, no bounds to test); nothing for `J >= N`.
+/// Column `J + 1`'s entry in row `J` lies above the diagonal and is not written.
+#[inline(always)]
+fn lower_pair<const N: usize, const J: usize>(a: &Square<N>, b: &Square<N>, out: &mut Square<N>) {
+    if J >= N {
+        return;
+    }
+    let b_slice = b.as_slice();
+    let (b0, b1) = (
+        b_slice.get(N * J..N * J + N).unwrap_or(&[]),
+        b_slice.get(N * (J + 1)..N * (J + 1) + N).unwrap_or(&[]),
+    );
+    let mut acc0 = [0.0; N];
+    let mut acc1 = [0.0; N];
+    for ((a_col, &s0), &s1) in a.as_slice().chunks_exact(N).zip(b0).zip(b1) {
+        let (Some(lo0), Some(lo1), Some(rows)) =
+            (acc0.get_mut(J..), acc1.get_mut(J..), a_col.get(J..))
+        else {
+            continue;
+        };
+        for ((x0, x1), y) in lo0.iter_mut().zip(lo1.iter_mut()).zip(rows) {
+            *x0 += y * s0;
+            *x1 += y * s1;
+        }
+    }
+    let o = out.as_mut_slice();
+    if let (Some(dst), Some(src)) = (o.get_mut(N * J + J..N * J + N), acc0.get(J..)) {
+        dst.copy_from_slice(src);
+    }
+    if let (Some(dst), Some(src)) = (
+        o.get_mut(N * (J + 1) + J + 1..N * (J + 2)),
+        acc1.get(J + 1..),
+    ) {
+        dst.copy_from_slice(src);
     }
 }
 

@@ -62,6 +62,49 @@ fn axpy<const N: usize>(acc: &mut [f64; N], x: &[f64; N], s: f64) {
     }
 }
 
+/// `P[i, j] -= sum_k wt[k][i] wt[k][j]` for the columns `j = J, J + 1` and the rows
+/// `i >= j` (column updates over the rows `J..N`; `J` a constant so that the range is fixed
+/// at compile time). Nothing for `J >= N`; the strict upper triangle is not written.
+#[inline(always)]
+fn downdate_pair<const N: usize, const M: usize, const J: usize>(
+    p: &mut Square<N>,
+    wt: &[[f64; N]; M],
+) {
+    if J >= N {
+        return;
+    }
+    let mut acc0 = [0.0; N];
+    let mut acc1 = [0.0; N];
+    for w in wt {
+        let (s0, s1) = (
+            w.get(J).copied().unwrap_or(0.0),
+            w.get(J + 1).copied().unwrap_or(0.0),
+        );
+        let (Some(lo0), Some(lo1), Some(rows)) = (acc0.get_mut(J..), acc1.get_mut(J..), w.get(J..))
+        else {
+            continue;
+        };
+        for ((x0, x1), y) in lo0.iter_mut().zip(lo1.iter_mut()).zip(rows) {
+            *x0 += y * s0;
+            *x1 += y * s1;
+        }
+    }
+    let o = p.as_mut_slice();
+    if let (Some(dst), Some(src)) = (o.get_mut(N * J + J..N * J + N), acc0.get(J..)) {
+        for (x, a) in dst.iter_mut().zip(src) {
+            *x -= a;
+        }
+    }
+    if let (Some(dst), Some(src)) = (
+        o.get_mut(N * (J + 1) + J + 1..N * (J + 2)),
+        acc1.get(J + 1..),
+    ) {
+        for (x, a) in dst.iter_mut().zip(src) {
+            *x -= a;
+        }
+    }
+}
+
 impl<const N: usize, const M: usize> Innovation<N, M> {
     /// The innovation of residual `r` (measured minus predicted) with measurement
     /// variances `variances` for the symmetric covariance `p`; `None` when its covariance
@@ -130,15 +173,22 @@ impl<const N: usize, const M: usize> Innovation<N, M> {
         for (wt_row, yk) in wt.iter().zip(&self.y) {
             axpy(&mut dx, wt_row, *yk);
         }
-        // P - W W^T, column by column; entries (i, j) and (j, i) sum the same products in
-        // the same order, so a symmetric P stays exactly symmetric.
-        for (j, col) in p.as_mut_slice().chunks_exact_mut(N).enumerate() {
-            let mut acc = [0.0; N];
-            for wt_row in &wt {
-                axpy(&mut acc, wt_row, wt_row[j]);
+        // P - W W^T on and below the diagonal, two columns at a time over the rows from the
+        // diagonal on, then mirrored: exactly symmetric, about 60 % of the full product.
+        downdate_pair::<N, M, 0>(p, &wt);
+        downdate_pair::<N, M, 2>(p, &wt);
+        downdate_pair::<N, M, 4>(p, &wt);
+        downdate_pair::<N, M, 6>(p, &wt);
+        downdate_pair::<N, M, 8>(p, &wt);
+        downdate_pair::<N, M, 10>(p, &wt);
+        for j in 12..N {
+            for i in j..N {
+                p[(i, j)] -= wt.iter().map(|w| w[i] * w[j]).sum::<f64>();
             }
-            for (x, a) in col.iter_mut().zip(&acc) {
-                *x -= a;
+        }
+        for j in 0..N {
+            for i in (j + 1)..N {
+                p[(j, i)] = p[(i, j)];
             }
         }
         dx
