@@ -6,7 +6,8 @@
 //!
 //! ```text
 //! cargo run --release --example ablation -- [--scenario conveyor|swing|tumble|flying]
-//!     [--trials N] [--threads N] [--out DIR]
+//!     [--trials N] [--threads N] [--out DIR] [--planner-config FILE]
+//!     [--only aware|agnostic]
 //! ```
 //! Defaults: `swing`, 10 trials, 2 threads (runs are independent and spread over the
 //! threads; each run's timing figures are wall clock, so they grow with the threads
@@ -14,14 +15,17 @@
 //! (`{"trials", "aware": {"success_rate", "median_peak_force_n"}, "agnostic": {...}}`,
 //! the peak force of a trial being the larger of the two arms' peaks) and
 //! `ablation.svg` (peak force per trial for both planners, caught filled, missed hollow).
+//! `--planner-config` reads a JSON `PlannerConfig` (missing fields take their defaults)
+//! used by both planners; `--only` runs one planner (for tuning; the other's summary is
+//! then empty).
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
-use anyhow::{anyhow, bail, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use impact_catching::pipeline::{median, CatchingSystem, SystemSettings};
-use impact_catching::planner::PlannerVariant;
+use impact_catching::planner::{PlannerConfig, PlannerVariant};
 use impact_catching::scenario::Scenario;
 use plotters::prelude::*;
 use serde::Serialize;
@@ -60,6 +64,8 @@ fn main() -> Result<()> {
     let mut trials = 10usize;
     let mut threads = 2usize;
     let mut out = PathBuf::from("target/figures/ablation");
+    let mut settings = SystemSettings::default();
+    let mut only: Option<usize> = None;
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
         let mut value = || it.next().ok_or_else(|| anyhow!("{flag} needs a value"));
@@ -70,12 +76,29 @@ fn main() -> Result<()> {
             "--trials" => trials = value()?.parse()?,
             "--threads" => threads = value()?.parse()?,
             "--out" => out = value()?.into(),
+            "--planner-config" => {
+                let path = PathBuf::from(value()?);
+                let text = std::fs::read_to_string(&path)
+                    .with_context(|| format!("reading {}", path.display()))?;
+                settings.planner = serde_json::from_str::<PlannerConfig>(&text)
+                    .with_context(|| format!("parsing {}", path.display()))?;
+            }
+            "--only" => {
+                only = Some(match value()?.as_str() {
+                    "aware" => 0,
+                    "agnostic" => 1,
+                    other => bail!("--only must be aware or agnostic, got {other}"),
+                })
+            }
             other => bail!("unknown argument {other}"),
         }
     }
     let variants = [PlannerVariant::Aware, PlannerVariant::Agnostic];
     // Every (trial, variant) run is independent: spread them over `threads`.
-    let jobs: Vec<(usize, usize)> = (0..trials).flat_map(|t| [(t, 0), (t, 1)]).collect();
+    let jobs: Vec<(usize, usize)> = (0..trials)
+        .flat_map(|t| [(t, 0), (t, 1)])
+        .filter(|&(_, v)| only.is_none_or(|o| o == v))
+        .collect();
     let next = AtomicUsize::new(0);
     let done: Mutex<Vec<Option<Trial>>> = Mutex::new(vec![None; jobs.len()]);
     std::thread::scope(|scope| -> Result<()> {
@@ -89,21 +112,18 @@ fn main() -> Result<()> {
                         };
                         let seed = 1000 + trial as u64;
                         let setup = scenario.randomised(seed);
-                        let run = CatchingSystem::new(
-                            &setup,
-                            variants[v],
-                            seed,
-                            SystemSettings::default(),
-                        )?
-                        .run()?;
+                        let run = CatchingSystem::new(&setup, variants[v], seed, settings.clone())?
+                            .run()?;
                         let peak = run.report.peak_force_n[0].max(run.report.peak_force_n[1]);
                         let outcome = run
                             .outcome
                             .failure
                             .map_or("caught".to_owned(), |f| format!("{f:?}"));
                         println!(
-                            "  trial {trial:3} {:8}: {outcome:12} peak {peak:7.1} N",
-                            variants[v].name()
+                            "  trial {trial:3} {:8}: {outcome:12} peak {peak:7.1} N, \
+                             contact speed {:.2} m/s",
+                            variants[v].name(),
+                            run.report.contact_speed_m_s
                         );
                         if let Ok(mut d) = done.lock() {
                             if let Some(slot) = d.get_mut(i) {

@@ -166,6 +166,15 @@ pub struct PlannerConfig {
     /// Ipopt's warm-start 1e-3 (nominal swing: median 4 instead of 20
     /// iterations per re-plan, every re-plan converged).
     pub warm_barrier_init: f64,
+    /// Overall (scaled) KKT error at which a warm re-plan may stop early, provided
+    /// its constraints already hold to [`Self::replan_constraint_tol`]. Default 1e-3:
+    /// what a re-plan executes is its primal trajectory, and once that is feasible the
+    /// last digits of optimality change the objective by ~1e-5 relative (nominal
+    /// swing: the first re-plan stops after 7 instead of 14 iterations). Set it to
+    /// [`Self::tol`] to run every re-plan to full convergence.
+    pub replan_acceptable_tol: f64,
+    /// Largest constraint violation (unscaled) of such an early stop. Default 1e-6.
+    pub replan_constraint_tol: f64,
     /// How far a warm re-plan pushes the previous solution and its bound
     /// multipliers into the interior (absolute and relative push, and the
     /// multipliers' push, of the IPM's warm start). Default 1e-6.
@@ -214,6 +223,8 @@ impl Default for PlannerConfig {
             kkt_static_regularisation: 1e-9,
             replan: ReplanStrategy::WarmIpm,
             warm_barrier_init: 1e-7,
+            replan_acceptable_tol: 1e-3,
+            replan_constraint_tol: 1e-6,
             warm_bound_push: 1e-6,
         }
     }
@@ -327,6 +338,8 @@ impl PlannerConfig {
             ("speed_smoothing", self.speed_smoothing),
             ("tol", self.tol),
             ("warm_barrier_init", self.warm_barrier_init),
+            ("replan_acceptable_tol", self.replan_acceptable_tol),
+            ("replan_constraint_tol", self.replan_constraint_tol),
             ("warm_bound_push", self.warm_bound_push),
         ] {
             positive(name, v)?;

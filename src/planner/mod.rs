@@ -380,6 +380,9 @@ impl Planner {
             s.warm_start_bound_push = self.config.warm_bound_push;
             s.warm_start_bound_frac = self.config.warm_bound_push;
             s.warm_start_mult_bound_push = self.config.warm_bound_push;
+            s.acceptable_tol = self.config.replan_acceptable_tol.max(self.config.tol);
+            s.acceptable_constr_viol_tol = self.config.replan_constraint_tol;
+            s.acceptable_iter = 1;
         }
         s.tol = self.config.tol;
         s.max_iter = self.config.max_iter;
@@ -502,6 +505,9 @@ impl Planner {
             iterations = solution.iterations,
             status = ?solution.status,
             solve_ms = stats.solve_ms,
+            ipm_ms = solution.timings.total.as_secs_f64() * 1e3,
+            eval_ms = solution.timings.evaluation.as_secs_f64() * 1e3,
+            linear_solve_ms = solution.timings.linear_solve.as_secs_f64() * 1e3,
             objective = stats.objective,
             warm = stats.warm,
             t0 = prep.t0,

@@ -141,13 +141,20 @@ fn initialize(
         if cfg.mu_init.is_none() {
             mu = s.warm_start_mu_init;
         }
+        // Row of each slack, for the slacks' multipliers below.
+        let mut slack_row = vec![None; nw];
+        for (r, &k) in ws.layout.row_slack.iter().enumerate() {
+            if let Some(slot) = slack_row.get_mut(k) {
+                *slot = Some(r);
+            }
+        }
         for i in 0..nw {
             let given = |v: &Option<Vec<f64>>| -> Option<f64> {
                 if i < n {
                     v.as_ref().and_then(|z| z.get(i).copied())
                 } else {
                     // Slack bounds: from the row multiplier, y = z_U − z_L.
-                    let r = ws.layout.row_slack.iter().position(|&k| k == i)?;
+                    let r = slack_row.get(i).copied().flatten()?;
                     start.lambda.as_ref()?;
                     Some(ws.y[r])
                 }

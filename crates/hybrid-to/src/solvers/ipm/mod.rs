@@ -490,9 +490,10 @@ fn build_solution(ws: &Workspace, out: &algorithm::CoreOutcome, t0: Instant) -> 
     let mut z_lower: Vec<f64> = ws.zl[..n].iter().map(|z| z / sf).collect();
     let mut z_upper: Vec<f64> = ws.zu[..n].iter().map(|z| z / sf).collect();
     // Fixed variables: the multiplier is the Lagrangian gradient.
+    let aty = ws.aty_full();
     for i in 0..n {
         if ws.layout.is_fixed(i) {
-            let g = (ws.cur.gradient[i] + ws.aty_full(i)) / sf;
+            let g = (ws.cur.gradient[i] + aty.get(i).copied().unwrap_or(0.0)) / sf;
             z_lower[i] = g.max(0.0);
             z_upper[i] = (-g).max(0.0);
         }

@@ -115,16 +115,22 @@ impl Workspace {
 }
 
 impl Workspace {
-    /// `(Jᵀ y)_i` including fixed columns (for their multipliers).
-    pub fn aty_full(&self, i: usize) -> f64 {
-        self.dims
-            .jacobian
+    /// `Jᵀ y` over every column, fixed ones included (for their multipliers), in
+    /// one pass over the Jacobian's entries (a pass per fixed column cost more than
+    /// the final iteration of a warm re-plan with a few hundred parameters).
+    pub fn aty_full(&self) -> Vec<f64> {
+        let mut out = vec![0.0; self.dims.n];
+        let jacobian = &self.dims.jacobian;
+        for ((&r, &c), &v) in jacobian
             .rows
             .iter()
-            .zip(&self.dims.jacobian.cols)
+            .zip(&jacobian.cols)
             .zip(&self.cur.jacobian)
-            .filter(|((_, &c), _)| c == i)
-            .map(|((&r, _), &v)| v * self.y.get(r).copied().unwrap_or(0.0))
-            .sum()
+        {
+            if let (Some(slot), Some(y)) = (out.get_mut(c), self.y.get(r)) {
+                *slot += v * y;
+            }
+        }
+        out
     }
 }
