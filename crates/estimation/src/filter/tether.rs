@@ -163,11 +163,12 @@ impl TangentBasis {
     /// and removes the attachment point's velocity along `n`, so with `N = [n in the
     /// position rows, n in the velocity rows]` (12 x 2, `C' N = I` because
     /// `g . n = 0`) its Jacobian at a state on the constraint is exactly `I - N C'`. The
-    /// raw RK4 state is off the constraint only by the step's rounding-level drift `e`
-    /// (the exact flow keeps the constraint), which enters `J_p` as `O(e)`: the length
-    /// error `beta = (L - |d|) / |d|` and the rate `n . da/dt` (3e-11 relative to the
-    /// product over a 4 ms step, `tests` below). So `S J_p M T = S M T - (S N) (C' M T)`: two dot products per column instead
-    /// of the projection's 3 x 12 position and velocity rows.
+    /// raw RK4 state is off the constraint only by the step's integration drift `e` (the
+    /// exact flow keeps the constraint), which enters `J_p` as `O(e)`: the length error
+    /// `beta = (L - |d|) / |d|` and the rate `n . da/dt` (together 3e-11 relative to the
+    /// product over a 4 ms step, `tests` below). So `S J_p M T = S M T - (S N) (C' M T)`:
+    /// two dot products per column instead of the projection's 3 x 12 position and
+    /// velocity rows.
     ///
     /// Column by column: `g = (M T)[:, b]` is three columns of `m`; the kept rows are
     /// gathered and the kept position and velocity rows corrected by `n_i (C' g)`.
