@@ -409,3 +409,29 @@ fn a_stored_guess_makes_the_first_real_plan_warm() {
     planner.reset();
     assert!(!planner.has_stored_guess());
 }
+
+#[test]
+fn an_unconverged_replan_keeps_the_last_plan_as_the_next_warm_start() {
+    // Every re-plan gets one iteration: it stops at the limit, unconverged.
+    let mut config = PlannerConfig::default();
+    config.replan_max_iter = 1;
+    let input = flying_input();
+    let mut planner = Planner::new(config, PlannerVariant::Aware).unwrap_or_else(|e| panic!("{e}"));
+    let first = planner.plan(&input).unwrap_or_else(|e| panic!("{e}"));
+    assert!(first.stats.converged && !first.stats.warm);
+    let mut next = input.clone();
+    next.t0 += 0.004;
+    next.object_state.position.x += 0.01;
+    for _ in 0..2 {
+        let replan = planner.plan(&next).unwrap_or_else(|e| panic!("{e}"));
+        // Warm both times: the failed first re-plan did not make the second cold.
+        assert!(
+            replan.stats.warm && !replan.stats.converged,
+            "{:?}",
+            replan.stats
+        );
+    }
+    let mut bad = PlannerConfig::default();
+    bad.replan_max_iter = 0;
+    assert!(bad.validate().is_err());
+}

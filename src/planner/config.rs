@@ -166,6 +166,13 @@ pub struct PlannerConfig {
     /// Ipopt's warm-start 1e-3 (nominal swing: median 4 instead of 20
     /// iterations per re-plan, every re-plan converged).
     pub warm_barrier_init: f64,
+    /// Iteration limit of a warm re-plan. Default 30: re-plans take 1–9 iterations
+    /// (nominal swing), and one that has not converged by then is abandoned (the
+    /// pipeline keeps following the previous plan, and the next re-plan starts warm
+    /// from it) instead of running to [`Self::max_iter`] and stalling the loop for up
+    /// to a second. An iteration count rather than a wall-time limit keeps simulated
+    /// runs deterministic whatever the machine's load.
+    pub replan_max_iter: usize,
     /// Overall (scaled) KKT error at which a warm re-plan may stop early, provided
     /// its constraints already hold to [`Self::replan_constraint_tol`]. Default 1e-3:
     /// what a re-plan executes is its primal trajectory, and once that is feasible the
@@ -223,6 +230,7 @@ impl Default for PlannerConfig {
             kkt_static_regularisation: 1e-9,
             replan: ReplanStrategy::WarmIpm,
             warm_barrier_init: 1e-7,
+            replan_max_iter: 30,
             replan_acceptable_tol: 1e-3,
             replan_constraint_tol: 1e-6,
             warm_bound_push: 1e-6,
@@ -343,6 +351,9 @@ impl PlannerConfig {
             ("warm_bound_push", self.warm_bound_push),
         ] {
             positive(name, v)?;
+        }
+        if self.replan_max_iter == 0 {
+            return Err(bad("replan_max_iter", "must be >= 1"));
         }
         if !(self.impact_restitution > 0.0 && self.impact_restitution <= 1.0) {
             return Err(bad("impact_restitution", "must lie in (0, 1]"));

@@ -465,7 +465,11 @@ impl Planner {
                     z_lower: Some(prev.solution.z_lower.clone()),
                     z_upper: Some(prev.solution.z_upper.clone()),
                 };
-                let _ = compiled.solver.set_settings(warm_settings);
+                let mut settings = warm_settings;
+                if !prev.stored {
+                    settings.max_iter = config.replan_max_iter.min(config.max_iter);
+                }
+                let _ = compiled.solver.set_settings(settings);
                 let warm = compiled.solver.solve_from(&mut compiled.nlp, &start);
                 if prev.stored && !warm.status.is_success() {
                     let cold = cold_solve(compiled, config, &prep, input, &params, cold_settings)?;
@@ -519,12 +523,19 @@ impl Planner {
             worst_violation = details.worst_violation,
             "plan"
         );
-        self.previous = converged.then_some(Previous {
-            solution,
-            t0: prep.t0,
-            dt_free: prep.dt_free,
-            stored: false,
-        });
+        // A re-plan that failed keeps the last converged plan as the warm start of
+        // the next one: starting the next re-plan cold (~1 s on the flying box) would
+        // stall the loop, and the last good plan is still close.
+        if converged {
+            self.previous = Some(Previous {
+                solution,
+                t0: prep.t0,
+                dt_free: prep.dt_free,
+                stored: false,
+            });
+        } else if self.previous.as_ref().is_some_and(|p| p.stored) {
+            self.previous = None;
+        }
         self.details = Some(details);
         Ok(plan)
     }
