@@ -145,3 +145,37 @@ fn equation_without_a_root_is_not_reported_solved() {
     assert!(!sol.status.is_solved(), "{:?}", sol.status);
     assert!(!square_stats(&fast));
 }
+
+#[test]
+fn watchdog_returns_to_its_checkpoint_when_full_steps_diverge() {
+    // atan(x) = 0 from x = 1.5: full Newton steps diverge (|x| grows each
+    // step), so the watchdog gives up, returns to the start and backtracks.
+    let mut p = one_equation(|x| x.atan(), 1.5);
+    let mut fast = solver(true);
+    let sol = fast.solve(&mut p);
+    assert_eq!(sol.status, SolveStatus::Solved);
+    assert!(square_stats(&fast), "the Newton path finished the solve");
+    assert!(sol.x[0].abs() < 1e-8, "x = {}", sol.x[0]);
+    let log = fast.iteration_log();
+    assert!(
+        log.iter().any(|r| r.alpha_pr < 1.0),
+        "a backtracking step after the watchdog"
+    );
+}
+
+#[test]
+fn watchdog_takes_full_steps_from_the_constant_guess() {
+    // The swing IVP's first full steps raise ‖c‖ and are taken anyway:
+    // Newton's quadratic convergence instead of short damped steps.
+    let graph = ExprGraph::new();
+    let mut problem = ivp::swing_ivp(&graph, &ivp::swing_state(20.0));
+    let mut fast = solver(true);
+    let sol = fast.solve(&mut problem);
+    assert_eq!(sol.status, SolveStatus::Solved);
+    assert!(square_stats(&fast));
+    assert!(fast
+        .iteration_log()
+        .iter()
+        .all(|r| r.iter == 0 || r.alpha_pr == 1.0));
+    assert!(sol.iterations <= 5, "{} iterations", sol.iterations);
+}

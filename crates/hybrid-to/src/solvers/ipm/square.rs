@@ -16,7 +16,9 @@
 //! Hessian) plus barrier and filter bookkeeping that has nothing to act on.
 //! This path runs that Newton method directly: `J` in block-triangular form
 //! ([`super::block_triangular`], one small dense block per time step), a
-//! backtracking line search with the Armijo condition on `θ = ‖c‖₁`, and
+//! backtracking line search with the Armijo condition on `θ = ‖c‖₁` behind
+//! a watchdog (a rejected full step is taken anyway, with up to two more
+//! full steps, before the path returns to that point and backtracks), and
 //! the multipliers `y = −J⁻ᵀ ∇f` at every iterate, so that the dual
 //! infeasibility is zero to rounding. Scaling and termination are the
 //! interior-point method's (scaled KKT error ≤ `tol`, unscaled violation ≤
@@ -45,6 +47,9 @@ const ARMIJO: f64 = 1e-4;
 const ALPHA_MIN: f64 = 1e-6;
 /// Ipopt's `s_max` of the scaled dual infeasibility.
 const S_MAX: f64 = 100.0;
+/// Full steps the watchdog takes before it gives up and backtracks
+/// (Ipopt's `watchdog_trial_iter_max`).
+const WATCHDOG_STEPS: usize = 3;
 
 /// True when the problem has the square shape this path needs: every row an
 /// equality with a finite target, every variable fixed or free of bounds,
@@ -89,6 +94,8 @@ pub(crate) struct SquareWorkspace {
     q: Vec<f64>,
     y: Vec<f64>,
     aty: Vec<f64>,
+    /// The watchdog's checkpoint: the iterate where it started.
+    checkpoint: Checkpoint,
     /// Iteration table of the last run.
     pub log: Vec<IterationRecord>,
     /// The analysis was made during the current solve.
@@ -126,6 +133,12 @@ impl SquareWorkspace {
             q: vec![0.0; m],
             y: vec![0.0; m],
             aty: vec![0.0; n],
+            checkpoint: Checkpoint {
+                x: vec![0.0; n],
+                c: vec![0.0; m],
+                out: EvalOutput::new(dims),
+                theta: 0.0,
+            },
             log: Vec::new(),
             fresh: true,
         }
@@ -159,6 +172,31 @@ impl SquareWorkspace {
             square_newton: true,
         }
     }
+}
+
+/// An iterate kept while the watchdog takes full steps from it.
+struct Checkpoint {
+    x: Vec<f64>,
+    c: Vec<f64>,
+    out: EvalOutput,
+    /// `θ = ‖c‖₁` there.
+    theta: f64,
+}
+
+/// The watchdog (Chamberlain et al.'s, as in Ipopt): when the full Newton
+/// step fails the sufficient-decrease test, take it anyway and up to
+/// [`WATCHDOG_STEPS`] full steps after it; if none of them decreases `θ`
+/// sufficiently below the checkpoint's, return to the checkpoint and
+/// backtrack from there. From a poor start (an IVP's constant guess) the
+/// full steps converge where short steps crawl.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Watchdog {
+    /// Not running; may start.
+    Ready,
+    /// Running with this many full steps left.
+    Active(usize),
+    /// Failed once in this solve; plain backtracking from now on.
+    Spent,
 }
 
 /// How the square path ended.
@@ -253,6 +291,8 @@ fn newton(
     residual(&ws.cur.constraints, &target, &mut ws.c);
     let mut iter = 0;
     let mut record = IterationRecord::default();
+    let mut watchdog = Watchdog::Ready;
+    let mut restored = false;
     loop {
         // With a constant objective `y = 0` needs no factor, and the
         // converged iterate none at all.
@@ -318,15 +358,29 @@ fn newton(
         let mut trials = 0;
         // After a full step was accepted, the next one likely is too: its
         // trial evaluation then brings the derivatives for the next iterate.
-        let mut with_derivatives = full_steps;
+        let mut with_derivatives = full_steps || matches!(watchdog, Watchdog::Active(_));
         loop {
             trials += 1;
             let request = if with_derivatives { first } else { values };
             let theta_trial = try_step(ws, &mut scaled, (&target, &request), alpha, &mut eval_time);
+            if let Watchdog::Active(left) = watchdog {
+                if theta_trial <= (1.0 - ARMIJO) * ws.checkpoint.theta {
+                    watchdog = Watchdog::Ready;
+                } else if left == 0 || !theta_trial.is_finite() {
+                    // Back to the checkpoint; the next iteration backtracks.
+                    restore_checkpoint(ws);
+                    watchdog = Watchdog::Spent;
+                    restored = true;
+                } else {
+                    watchdog = Watchdog::Active(left - 1);
+                }
+                break;
+            }
             if theta_trial <= (1.0 - ARMIJO * alpha) * theta {
                 break;
             }
-            if trials == 1 && theta_trial >= theta && s.max_soc > 0 {
+            let try_soc = trials == 1 && theta_trial >= theta && s.max_soc > 0;
+            if try_soc {
                 let t = Instant::now();
                 let corrected = second_order_correction(
                     ws,
@@ -339,6 +393,21 @@ fn newton(
                 linear_time += t.elapsed();
                 if corrected {
                     with_derivatives = false;
+                    break;
+                }
+            }
+            if trials == 1 && watchdog == Watchdog::Ready && theta_trial.is_finite() {
+                // The corrections moved the trial point: retake the full step.
+                with_derivatives = try_soc;
+                let full = if try_soc {
+                    let request = (&target[..], &first);
+                    try_step(ws, &mut scaled, request, 1.0, &mut eval_time)
+                } else {
+                    theta_trial
+                };
+                if full.is_finite() {
+                    save_checkpoint(ws, theta);
+                    watchdog = Watchdog::Active(WATCHDOG_STEPS - 1);
                     break;
                 }
             }
@@ -356,18 +425,43 @@ fn newton(
         record.ls = trials;
         record.step_norm = ws.dx.iter().fold(0.0f64, |a, d| a.max(d.abs()));
         full_steps = trials == 1 && alpha == 1.0;
+        iter += 1;
+        if restored {
+            restored = false;
+            full_steps = false;
+            continue;
+        }
         std::mem::swap(&mut ws.x, &mut ws.x_trial);
         std::mem::swap(&mut ws.c, &mut ws.c_trial);
         if with_derivatives {
             std::mem::swap(&mut ws.cur, &mut ws.trial);
         } else if eval_timed(&mut scaled, &ws.x, &first, &mut ws.cur, &mut eval_time).is_err() {
             return SquareOutcome::Fallback {
-                iterations: iter + 1,
+                iterations: iter,
                 reason: "evaluation error",
             };
         }
-        iter += 1;
     }
+}
+
+/// Keeps the current iterate (with `θ`) as the watchdog's checkpoint.
+fn save_checkpoint(ws: &mut SquareWorkspace, theta: f64) {
+    let cp = &mut ws.checkpoint;
+    cp.x.copy_from_slice(&ws.x);
+    cp.c.copy_from_slice(&ws.c);
+    cp.out.objective = ws.cur.objective;
+    cp.out.gradient.copy_from_slice(&ws.cur.gradient);
+    cp.out.constraints.copy_from_slice(&ws.cur.constraints);
+    cp.out.jacobian.copy_from_slice(&ws.cur.jacobian);
+    cp.theta = theta;
+}
+
+/// Makes the checkpoint the current iterate again.
+fn restore_checkpoint(ws: &mut SquareWorkspace) {
+    let cp = &mut ws.checkpoint;
+    std::mem::swap(&mut ws.x, &mut cp.x);
+    std::mem::swap(&mut ws.c, &mut cp.c);
+    std::mem::swap(&mut ws.cur, &mut cp.out);
 }
 
 /// Evaluates `request` at `x + α dx` into `x_trial`, `trial`, `c_trial`;
