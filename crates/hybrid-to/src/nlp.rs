@@ -180,6 +180,27 @@ impl EvalOutput {
     }
 }
 
+/// Index of the first non-finite value, if any. The common all-finite case
+/// is one branch-free pass (`v · 0` is `0` for finite `v`, NaN otherwise,
+/// and the four lane sums vectorise); only a failure pays for the search.
+pub(crate) fn first_non_finite(values: &[f64]) -> Option<usize> {
+    let mut lanes = [0.0f64; 4];
+    let chunks = values.chunks_exact(4);
+    let mut tail = 0.0;
+    for v in chunks.remainder() {
+        tail += v * 0.0;
+    }
+    for c in chunks {
+        for (l, v) in lanes.iter_mut().zip(c) {
+            *l += v * 0.0;
+        }
+    }
+    if lanes.iter().sum::<f64>() + tail == 0.0 {
+        return None;
+    }
+    values.iter().position(|v| !v.is_finite())
+}
+
 /// A failed evaluation: which term, what went wrong.
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
@@ -234,4 +255,31 @@ pub trait Nlp {
         request: &EvalRequest<'_>,
         out: &mut EvalOutput,
     ) -> Result<(), EvalError>;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::first_non_finite;
+
+    #[test]
+    fn first_non_finite_finds_the_first_bad_value_at_any_position() {
+        for len in 0..11 {
+            let mut v: Vec<f64> = (0..len).map(|i| -1e300 * i as f64).collect();
+            assert_eq!(first_non_finite(&v), None, "all finite, length {len}");
+            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                for at in 0..len {
+                    let keep = v[at];
+                    v[at] = bad;
+                    if at + 1 < len {
+                        v[len - 1] = f64::NAN;
+                    }
+                    assert_eq!(first_non_finite(&v), Some(at), "{bad} at {at} of {len}");
+                    v[at] = keep;
+                    if at + 1 < len {
+                        v[len - 1] = -1e300 * (len - 1) as f64;
+                    }
+                }
+            }
+        }
+    }
 }

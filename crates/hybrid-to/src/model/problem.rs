@@ -592,7 +592,7 @@ impl Problem {
         request: &EvalRequest<'_>,
         out: &EvalOutput,
     ) -> Result<(), EvalError> {
-        let bad = |v: &[f64]| v.iter().position(|x| !x.is_finite());
+        let bad = crate::nlp::first_non_finite;
         let found = if request.objective && !out.objective.is_finite() {
             Some(("value", 0))
         } else if let Some(i) = request.constraints.then(|| bad(&out.constraints)).flatten() {

@@ -27,38 +27,38 @@ const PIVOT_TOLERANCE: f64 = 1e-13;
 
 const NONE: usize = usize::MAX;
 
-/// One diagonal block: its rows, the columns matched to them, its dense
-/// storage and its couplings to earlier blocks.
+/// One diagonal block: its rows, the columns matched to them and its dense
+/// storage.
 #[derive(Debug, Clone)]
 struct Block {
     rows: Vec<usize>,
     cols: Vec<usize>,
     /// Offset of the row-major `size × size` matrix in the dense storage.
     offset: usize,
-    /// This block's range in the coupling arrays.
-    couplings: std::ops::Range<usize>,
 }
 
-/// The entries below the block diagonal, grouped by block: the Jacobian
-/// entry, its row inside its block and its (local) column in an earlier
-/// block; `value` is gathered at each factorisation.
+/// The entries below the block diagonal by row, rows in block order (row
+/// `t` of the block starting at position `p` is row `p + t`): the Jacobian
+/// entry and its (local) column in an earlier block; `value` is gathered
+/// at each factorisation. By row, the forward sweep sums each row's
+/// couplings in a register.
 #[derive(Debug, Clone, Default)]
 struct Couplings {
+    /// Range of row `i` (block order): `row_start[i]..row_start[i + 1]`.
+    row_start: Vec<usize>,
     entry: Vec<usize>,
-    row: Vec<usize>,
     col: Vec<usize>,
     value: Vec<f64>,
 }
 
 impl Couplings {
-    /// `(row in block, earlier column, value)` of block `b`'s couplings.
-    fn of<'a>(&'a self, b: &Block) -> impl Iterator<Item = (usize, usize, f64)> + 'a {
-        let range = b.couplings.clone();
-        self.row[range.clone()]
+    /// `(earlier column, value)` of the couplings of row `i` (block order).
+    fn row(&self, i: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let range = self.row_start[i]..self.row_start[i + 1];
+        self.col[range.clone()]
             .iter()
-            .zip(&self.col[range.clone()])
             .zip(&self.value[range])
-            .map(|((&t, &c), &v)| (t, c, v))
+            .map(|(&c, &v)| (c, v))
     }
 }
 
@@ -75,6 +75,9 @@ pub(crate) struct BlockTriangular {
     couplings: Couplings,
     dense: Vec<f64>,
     pivots: Vec<usize>,
+    /// `1 / U_kk` of every block, in block order (multiplying is much
+    /// cheaper than dividing in the sweeps).
+    inv_diag: Vec<f64>,
     work: Vec<f64>,
     /// Numeric factorisations since the last reset.
     pub factorizations: usize,
@@ -145,12 +148,18 @@ impl BlockTriangular {
                 rows: rows_b,
                 cols: cols_b,
                 offset,
-                couplings: 0..0,
             });
             offset += size * size;
         }
+        // Position of each block's first row in block order.
+        let mut first = Vec::with_capacity(blocks.len());
+        let mut next = 0;
+        for b in &blocks {
+            first.push(next);
+            next += b.rows.len();
+        }
         let mut dense_map = Vec::with_capacity(rows.len());
-        let mut below: Vec<(usize, usize, usize, usize)> = Vec::new();
+        let mut below: Vec<(usize, usize, usize)> = Vec::new();
         for (e, (&r, &c)) in rows.iter().zip(cols).enumerate() {
             let lc = local_col[c];
             if lc == NONE {
@@ -162,22 +171,21 @@ impl BlockTriangular {
                 let size = blocks[b].rows.len();
                 dense_map.push((e, blocks[b].offset + t * size + position[owner]));
             } else {
-                below.push((b, e, t, lc));
+                below.push((first[b] + t, e, lc));
             }
         }
         below.sort_unstable();
-        let mut couplings = Couplings::default();
-        let mut k = 0;
-        for (b, block) in blocks.iter_mut().enumerate() {
-            let start = couplings.entry.len();
-            while k < below.len() && below[k].0 == b {
-                let (_, e, t, lc) = below[k];
-                couplings.entry.push(e);
-                couplings.row.push(t);
-                couplings.col.push(lc);
-                k += 1;
-            }
-            block.couplings = start..couplings.entry.len();
+        let mut couplings = Couplings {
+            row_start: vec![0; m + 1],
+            ..Couplings::default()
+        };
+        for &(i, e, lc) in &below {
+            couplings.row_start[i + 1] += 1;
+            couplings.entry.push(e);
+            couplings.col.push(lc);
+        }
+        for i in 0..m {
+            couplings.row_start[i + 1] += couplings.row_start[i];
         }
         couplings.value = vec![0.0; couplings.entry.len()];
         let largest = blocks.iter().map(|b| b.rows.len()).max().unwrap_or(0);
@@ -189,6 +197,7 @@ impl BlockTriangular {
             couplings,
             dense: vec![0.0; offset],
             pivots: vec![0; m],
+            inv_diag: vec![0.0; m],
             work: vec![0.0; largest],
             factorizations: 0,
             solves: 0,
@@ -237,6 +246,9 @@ impl BlockTriangular {
             if !dense_lu(a, size, pivots) {
                 return false;
             }
+            for (k, inv) in self.inv_diag[start..start + size].iter_mut().enumerate() {
+                *inv = 1.0 / a[k * size + k];
+            }
             start += size;
         }
         true
@@ -250,14 +262,13 @@ impl BlockTriangular {
         for b in &self.blocks {
             let size = b.rows.len();
             let rhs = &mut self.work[..size];
-            for (v, &row) in rhs.iter_mut().zip(&b.rows) {
-                *v = r[row];
-            }
-            for (t, col, v) in self.couplings.of(b) {
-                rhs[t] -= v * dx[col];
+            for (t, (v, &row)) in rhs.iter_mut().zip(&b.rows).enumerate() {
+                let coupled: f64 = self.couplings.row(start + t).map(|(c, v)| v * dx[c]).sum();
+                *v = r[row] - coupled;
             }
             let a = &self.dense[b.offset..b.offset + size * size];
-            lu_solve(a, size, &self.pivots[start..start + size], rhs);
+            let range = start..start + size;
+            lu_solve(a, &self.pivots[range.clone()], &self.inv_diag[range], rhs);
             for (&v, &c) in rhs.iter().zip(&b.cols) {
                 dx[c] = v;
             }
@@ -278,12 +289,12 @@ impl BlockTriangular {
                 *v = q[c];
             }
             let a = &self.dense[b.offset..b.offset + size * size];
-            lu_solve_transposed(a, size, &self.pivots[start..end], rhs);
-            for (&v, &row) in rhs.iter().zip(&b.rows) {
+            lu_solve_transposed(a, &self.pivots[start..end], &self.inv_diag[start..end], rhs);
+            for (t, (&v, &row)) in rhs.iter().zip(&b.rows).enumerate() {
                 y[row] = v;
-            }
-            for (t, col, v) in self.couplings.of(b) {
-                q[col] -= v * y[b.rows[t]];
+                for (c, coupling) in self.couplings.row(start + t) {
+                    q[c] -= coupling * v;
+                }
             }
             end = start;
         }
@@ -455,8 +466,10 @@ fn dense_lu(a: &mut [f64], n: usize, pivots: &mut [usize]) -> bool {
     true
 }
 
-/// Solves `a x = b` in place with the factor of [`dense_lu`].
-fn lu_solve(a: &[f64], n: usize, pivots: &[usize], b: &mut [f64]) {
+/// Solves `a x = b` in place with the factor of [`dense_lu`] and the
+/// reciprocals of its pivots.
+fn lu_solve(a: &[f64], pivots: &[usize], inv_diag: &[f64], b: &mut [f64]) {
+    let n = pivots.len();
     for k in 0..n {
         b.swap(k, pivots[k]);
     }
@@ -472,19 +485,20 @@ fn lu_solve(a: &[f64], n: usize, pivots: &[usize], b: &mut [f64]) {
             .zip(&b[i + 1..])
             .map(|(u, x)| u * x)
             .sum();
-        b[i] = (b[i] - s) / row[i];
+        b[i] = (b[i] - s) * inv_diag[i];
     }
 }
 
-/// Solves `aᵀ x = b` in place with the factor of [`dense_lu`]
-/// (`aᵀ = Uᵀ Lᵀ P`).
-fn lu_solve_transposed(a: &[f64], n: usize, pivots: &[usize], b: &mut [f64]) {
+/// Solves `aᵀ x = b` in place with the factor of [`dense_lu`] and the
+/// reciprocals of its pivots (`aᵀ = Uᵀ Lᵀ P`).
+fn lu_solve_transposed(a: &[f64], pivots: &[usize], inv_diag: &[f64], b: &mut [f64]) {
+    let n = pivots.len();
     for i in 0..n {
         let mut s = b[i];
         for k in 0..i {
             s -= a[k * n + i] * b[k];
         }
-        b[i] = s / a[i * n + i];
+        b[i] = s * inv_diag[i];
     }
     for i in (0..n).rev() {
         let mut s = b[i];

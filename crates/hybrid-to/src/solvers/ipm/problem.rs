@@ -1,7 +1,9 @@
 //! The problem as the IPM core sees it: cached dimensions and bounds, an
 //! evaluation that checks finiteness, and gradient-based scaling.
 
-use crate::nlp::{EvalError, EvalOutput, EvalRequest, HessianRequest, Nlp, NlpBounds, NlpDims};
+use crate::nlp::{
+    first_non_finite, EvalError, EvalOutput, EvalRequest, HessianRequest, Nlp, NlpBounds, NlpDims,
+};
 
 /// What the IPM core iterates on: the user's problem behind scaling, or
 /// the restoration problem built on top of it.
@@ -51,6 +53,11 @@ impl<'a> ScaledNlp<'a> {
             lambda_buffer: vec![0.0; m],
             unit_scaling: true,
         }
+    }
+
+    /// Gives back the structure passed to [`ScaledNlp::new`].
+    pub fn into_dims(self) -> NlpDims {
+        self.dims
     }
 
     /// Ipopt's gradient-based scaling: each of `f` and `g_i` is scaled so
@@ -125,7 +132,7 @@ pub(crate) fn check_finite(
     quantity: &str,
     x: &[f64],
 ) -> Result<(), EvalError> {
-    match values.iter().position(|v| !v.is_finite()) {
+    match first_non_finite(values) {
         None => Ok(()),
         Some(k) => Err(EvalError::NonFinite {
             term: format!("{what}[{k}]"),

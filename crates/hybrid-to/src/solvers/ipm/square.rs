@@ -246,7 +246,11 @@ pub(crate) fn solve(
     };
     factor.factorizations = 0;
     factor.solves = 0;
-    let outcome = newton(ws, &mut factor, nlp, run);
+    // The scaled problem borrows the workspace's structure for the run
+    // (a copy would move every Jacobian and Hessian index once per solve).
+    let mut scaled = ScaledNlp::new(nlp, std::mem::take(&mut ws.dims), run.bounds.clone());
+    let outcome = newton(ws, &mut factor, &mut scaled, run);
+    ws.dims = scaled.into_dims();
     ws.factor = Some(factor);
     outcome
 }
@@ -254,7 +258,7 @@ pub(crate) fn solve(
 fn newton(
     ws: &mut SquareWorkspace,
     factor: &mut BlockTriangular,
-    nlp: &mut dyn Nlp,
+    scaled: &mut ScaledNlp<'_>,
     run: &SquareRun<'_>,
 ) -> SquareOutcome {
     let s = run.settings;
@@ -262,7 +266,6 @@ fn newton(
     ws.log.clear();
     let mut eval_time = Duration::ZERO;
     let mut linear_time = Duration::ZERO;
-    let mut scaled = ScaledNlp::new(nlp, ws.dims.clone(), run.bounds.clone());
     for (i, xi) in ws.x.iter_mut().enumerate() {
         *xi = if ws.fixed[i] {
             run.bounds.x_lower[i]
@@ -307,7 +310,7 @@ fn newton(
             }
             factored = true;
         }
-        let measures = multipliers_and_measures(ws, factor, &scaled);
+        let measures = multipliers_and_measures(ws, factor, scaled);
         linear_time += t.elapsed();
         record.iter = iter;
         record.objective = ws.cur.objective / scaled.objective_scale;
@@ -333,7 +336,7 @@ fn newton(
                 linear_solve: linear_time,
             };
             return SquareOutcome::Done(Box::new(solution(
-                ws, &scaled, status, iter, measures, timings,
+                ws, scaled, status, iter, measures, timings,
             )));
         }
         if iter >= MAX_ITERATIONS {
@@ -362,7 +365,7 @@ fn newton(
         loop {
             trials += 1;
             let request = if with_derivatives { first } else { values };
-            let theta_trial = try_step(ws, &mut scaled, (&target, &request), alpha, &mut eval_time);
+            let theta_trial = try_step(ws, scaled, (&target, &request), alpha, &mut eval_time);
             if let Watchdog::Active(left) = watchdog {
                 if theta_trial <= (1.0 - ARMIJO) * ws.checkpoint.theta {
                     watchdog = Watchdog::Ready;
@@ -385,7 +388,7 @@ fn newton(
                 let corrected = second_order_correction(
                     ws,
                     factor,
-                    &mut scaled,
+                    scaled,
                     (&target, theta, theta_trial),
                     s.max_soc,
                     &mut eval_time,
@@ -401,7 +404,7 @@ fn newton(
                 with_derivatives = try_soc;
                 let full = if try_soc {
                     let request = (&target[..], &first);
-                    try_step(ws, &mut scaled, request, 1.0, &mut eval_time)
+                    try_step(ws, scaled, request, 1.0, &mut eval_time)
                 } else {
                     theta_trial
                 };
@@ -435,7 +438,7 @@ fn newton(
         std::mem::swap(&mut ws.c, &mut ws.c_trial);
         if with_derivatives {
             std::mem::swap(&mut ws.cur, &mut ws.trial);
-        } else if eval_timed(&mut scaled, &ws.x, &first, &mut ws.cur, &mut eval_time).is_err() {
+        } else if eval_timed(scaled, &ws.x, &first, &mut ws.cur, &mut eval_time).is_err() {
             return SquareOutcome::Fallback {
                 iterations: iter,
                 reason: "evaluation error",
@@ -548,7 +551,7 @@ fn multipliers_and_measures(
     // ∇f + Jᵀ y over all columns (fixed ones give their bound multipliers).
     ws.aty.copy_from_slice(gradient);
     if !constant_objective {
-        let jac = &ws.dims.jacobian;
+        let jac = &scaled.dims().jacobian;
         for ((&r, &c), &v) in jac.rows.iter().zip(&jac.cols).zip(&ws.cur.jacobian) {
             ws.aty[c] += v * ws.y[r];
         }
@@ -562,7 +565,7 @@ fn multipliers_and_measures(
         ws.c.iter()
             .zip(&scaled.constraint_scale)
             .fold(0.0f64, |a, (c, s)| a.max(c.abs() / s));
-    let count = (ws.y.len() + 2 * ws.dims.n).max(1) as f64;
+    let count = (ws.y.len() + 2 * scaled.dims().n).max(1) as f64;
     let y_sum: f64 = ws.y.iter().map(|v| v.abs()).sum();
     let s_d = (y_sum / count).max(S_MAX) / S_MAX;
     Measures {
@@ -584,9 +587,10 @@ fn solution(
 ) -> Solution {
     let sf = scaled.objective_scale;
     let scales = &scaled.constraint_scale;
-    let mut z_lower = vec![0.0; ws.dims.n];
-    let mut z_upper = vec![0.0; ws.dims.n];
-    for i in 0..ws.dims.n {
+    let n = ws.x.len();
+    let mut z_lower = vec![0.0; n];
+    let mut z_upper = vec![0.0; n];
+    for i in 0..n {
         if ws.fixed[i] {
             let g = ws.aty[i] / sf;
             z_lower[i] = g.max(0.0);
