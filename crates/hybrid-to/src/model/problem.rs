@@ -119,6 +119,10 @@ pub struct Problem {
     /// zeroed before scattering).
     custom_jac: bool,
     custom_hess: bool,
+    /// Every Jacobian (Hessian) entry is symbolic and `jac_pos` (`hess_pos`)
+    /// is `0, 1, 2, ...`: the tape outputs are copied straight over.
+    jac_in_order: bool,
+    hess_in_order: bool,
     stats: ModelStats,
 }
 
@@ -368,6 +372,8 @@ impl Problem {
             hessian_nnz: hessian.nnz(),
         };
         drop(g);
+        let jac_in_order = in_order(&jac_pos, jacobian.nnz());
+        let hess_in_order = in_order(&hess_pos, hessian.nnz());
         Ok(Self {
             n,
             m,
@@ -394,6 +400,8 @@ impl Problem {
             customs,
             custom_jac,
             custom_hess,
+            jac_in_order,
+            hess_in_order,
             stats,
         })
     }
@@ -660,6 +668,11 @@ fn position(p: &SparsityPattern, r: usize, c: usize, row_major: bool) -> usize {
     lo
 }
 
+/// True when `positions` is `0, 1, ..., len − 1`.
+fn in_order(positions: &[usize], len: usize) -> bool {
+    positions.len() == len && positions.iter().enumerate().all(|(k, &p)| k == p)
+}
+
 fn resize(v: &mut Vec<f64>, len: usize) {
     if v.len() != len {
         v.resize(len, 0.0);
@@ -729,38 +742,39 @@ impl Nlp for Problem {
         if request.objective {
             out.objective = tape.value(0);
         }
+        let work = &tape.work;
         if request.constraints {
             let slots = tape.slots(1..1 + self.sym_rows.len());
-            for (&r, &s) in self.sym_rows.iter().zip(slots) {
-                out.constraints[r] = tape.work[s as usize];
-            }
+            Tape::scatter(work, slots, &self.sym_rows, &mut out.constraints);
         }
         let base = 1 + self.sym_rows.len();
         if request.gradient {
             out.gradient.iter_mut().for_each(|g| *g = 0.0);
             let slots = tape.slots(base..base + self.grad_vars.len());
-            for (&j, &s) in self.grad_vars.iter().zip(slots) {
-                out.gradient[j] = tape.work[s as usize];
-            }
+            Tape::scatter(work, slots, &self.grad_vars, &mut out.gradient);
         }
         let base = base + self.grad_vars.len();
         if request.jacobian {
-            if self.custom_jac {
-                out.jacobian.iter_mut().for_each(|v| *v = 0.0);
-            }
             let slots = tape.slots(base..base + self.jac_pos.len());
-            for (&p, &s) in self.jac_pos.iter().zip(slots) {
-                out.jacobian[p] = tape.work[s as usize];
+            if self.jac_in_order {
+                Tape::gather(work, slots, &mut out.jacobian);
+            } else {
+                if self.custom_jac {
+                    out.jacobian.iter_mut().for_each(|v| *v = 0.0);
+                }
+                Tape::scatter(work, slots, &self.jac_pos, &mut out.jacobian);
             }
         }
         let base = base + self.jac_pos.len();
         if request.hessian.is_some() {
-            if self.custom_hess {
-                out.hessian.iter_mut().for_each(|v| *v = 0.0);
-            }
             let slots = tape.slots(base..base + self.hess_pos.len());
-            for (&p, &s) in self.hess_pos.iter().zip(slots) {
-                out.hessian[p] = tape.work[s as usize];
+            if self.hess_in_order {
+                Tape::gather(work, slots, &mut out.hessian);
+            } else {
+                if self.custom_hess {
+                    out.hessian.iter_mut().for_each(|v| *v = 0.0);
+                }
+                Tape::scatter(work, slots, &self.hess_pos, &mut out.hessian);
             }
         }
         if !self.customs.is_empty() {

@@ -13,6 +13,40 @@
 
 use super::expr::{sign, BinaryOp, GraphData, Node, UnaryOp};
 
+/// Work arrays of at most this many slots are indexed through a mask that
+/// the compiler can prove in range (no bounds check per operand).
+const SMALL_WORK: usize = 1 << 16;
+
+/// Slot access of a work array.
+trait Slots {
+    fn get(&self, slot: u32) -> f64;
+    fn set(&mut self, slot: u32, value: f64);
+}
+
+impl Slots for [f64] {
+    #[inline(always)]
+    fn get(&self, slot: u32) -> f64 {
+        self[slot as usize]
+    }
+    #[inline(always)]
+    fn set(&mut self, slot: u32, value: f64) {
+        self[slot as usize] = value;
+    }
+}
+
+/// Slots of a small tape are below [`SMALL_WORK`], so the mask changes
+/// nothing but lets the compiler drop the bounds checks.
+impl Slots for [f64; SMALL_WORK] {
+    #[inline(always)]
+    fn get(&self, slot: u32) -> f64 {
+        self[slot as usize & (SMALL_WORK - 1)]
+    }
+    #[inline(always)]
+    fn set(&mut self, slot: u32, value: f64) {
+        self[slot as usize & (SMALL_WORK - 1)] = value;
+    }
+}
+
 /// One tape operation (flat, for a single jump table); operands are
 /// work-array slots, `Powi` keeps its exponent in `b`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -258,9 +292,17 @@ impl Tape {
         self.init.len()
     }
 
-    /// A fresh work array for this tape.
+    /// A fresh work array for this tape: padded to [`SMALL_WORK`] slots when
+    /// it fits, so that the evaluator can index it without bounds checks
+    /// (the padding is never touched, so it costs address space only).
     pub(crate) fn work(&self) -> Vec<f64> {
-        self.init.clone()
+        let mut work = if self.init.len() <= SMALL_WORK {
+            vec![0.0; SMALL_WORK]
+        } else {
+            vec![0.0; self.init.len()]
+        };
+        work[..self.init.len()].copy_from_slice(&self.init);
+        work
     }
 
     /// Runs the tape on `x` and `params`; results stay in `work` at
@@ -270,6 +312,40 @@ impl Tape {
         work[..n].copy_from_slice(&x[..n]);
         let p = self.n_params.min(params.len());
         work[self.n_vars..self.n_vars + p].copy_from_slice(&params[..p]);
+        match <&mut [f64; SMALL_WORK]>::try_from(&mut *work) {
+            Ok(small) => self.execute(small),
+            Err(_) => self.execute(work),
+        }
+    }
+
+    /// `out[k] = work[slots[k]]` (`work` from [`Tape::work`]).
+    pub(crate) fn gather(work: &[f64], slots: &[u32], out: &mut [f64]) {
+        fn copy<W: Slots + ?Sized>(work: &W, slots: &[u32], out: &mut [f64]) {
+            for (o, &s) in out.iter_mut().zip(slots) {
+                *o = work.get(s);
+            }
+        }
+        match <&[f64; SMALL_WORK]>::try_from(work) {
+            Ok(small) => copy(small, slots, out),
+            Err(_) => copy(work, slots, out),
+        }
+    }
+
+    /// `out[positions[k]] = work[slots[k]]` (`work` from [`Tape::work`]).
+    pub(crate) fn scatter(work: &[f64], slots: &[u32], positions: &[usize], out: &mut [f64]) {
+        fn copy<W: Slots + ?Sized>(work: &W, slots: &[u32], positions: &[usize], out: &mut [f64]) {
+            for (&p, &s) in positions.iter().zip(slots) {
+                out[p] = work.get(s);
+            }
+        }
+        match <&[f64; SMALL_WORK]>::try_from(work) {
+            Ok(small) => copy(small, slots, positions, out),
+            Err(_) => copy(work, slots, positions, out),
+        }
+    }
+
+    /// The instructions, over either kind of work array.
+    fn execute<W: Slots + ?Sized>(&self, work: &mut W) {
         for run in &self.runs {
             let instrs = self
                 .instrs
@@ -278,17 +354,17 @@ impl Tape {
             macro_rules! binary {
                 (|$a:ident, $b:ident| $e:expr) => {
                     for i in instrs {
-                        let $a = work[i.a as usize];
-                        let $b = work[i.b as usize];
-                        work[i.dst as usize] = $e;
+                        let $a = work.get(i.a);
+                        let $b = work.get(i.b);
+                        work.set(i.dst, $e);
                     }
                 };
             }
             macro_rules! unary {
                 (|$a:ident| $e:expr) => {
                     for i in instrs {
-                        let $a = work[i.a as usize];
-                        work[i.dst as usize] = $e;
+                        let $a = work.get(i.a);
+                        work.set(i.dst, $e);
                     }
                 };
             }
@@ -302,7 +378,7 @@ impl Tape {
                 Op::Square => unary!(|a| a * a),
                 Op::Powi => {
                     for i in instrs {
-                        work[i.dst as usize] = work[i.a as usize].powi(i.b as i32);
+                        work.set(i.dst, work.get(i.a).powi(i.b as i32));
                     }
                 }
                 Op::Neg => unary!(|a| -a),
@@ -355,5 +431,42 @@ mod tests {
         assert!((w[tape.outputs[0] as usize] - expected).abs() < 1e-15);
         assert_eq!(tape.len(), 6);
         assert!(tape.work_len() < 2 + 6, "temporaries must be recycled");
+    }
+
+    #[test]
+    fn large_work_arrays_take_the_checked_path_with_the_same_results() {
+        // x_first * x_last + sin(x_last) over more variables than the
+        // unchecked path's slots, and the same expression over two.
+        let n = SMALL_WORK + 10;
+        let mut g = GraphData::default();
+        let a = g.var(0);
+        let b = g.var(n as u32 - 1);
+        let ab = g.mul(a, b);
+        let s = g.unary(UnaryOp::Sin, b);
+        let out = g.add(ab, s);
+        let big = Tape::compile(&g, &[out], n, 0);
+        assert!(big.work_len() > SMALL_WORK);
+        let mut x = vec![0.0; n];
+        x[0] = 1.5;
+        x[n - 1] = -0.25;
+        let mut w = big.work();
+        big.run(&x, &[], &mut w);
+        let mut values = [0.0];
+        Tape::gather(&w, &big.outputs, &mut values);
+
+        let mut g = GraphData::default();
+        let a = g.var(0);
+        let b = g.var(1);
+        let ab = g.mul(a, b);
+        let s = g.unary(UnaryOp::Sin, b);
+        let out = g.add(ab, s);
+        let small = Tape::compile(&g, &[out], 2, 0);
+        let mut w = small.work();
+        assert_eq!(w.len(), SMALL_WORK);
+        small.run(&[1.5, -0.25], &[], &mut w);
+        let mut expected = [0.0];
+        Tape::scatter(&w, &small.outputs, &[0], &mut expected);
+        assert_eq!(values, expected);
+        assert_eq!(values[0], 1.5 * -0.25 + (-0.25f64).sin());
     }
 }
