@@ -52,6 +52,29 @@ struct Couplings {
 }
 
 impl Couplings {
+    /// `Σ value · x[column]` over the couplings of row `i` (block order), in
+    /// four partial sums (a single sum is one long chain of dependent
+    /// additions, which is what bounded the forward sweep).
+    fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
+        let range = self.row_start[i]..self.row_start[i + 1];
+        let (cols, values) = (&self.col[range.clone()], &self.value[range]);
+        let mut lanes = [0.0f64; 4];
+        let mut cs = cols.chunks_exact(4);
+        let mut vs = values.chunks_exact(4);
+        for (c, v) in (&mut cs).zip(&mut vs) {
+            for k in 0..4 {
+                lanes[k] += v[k] * x[c[k]];
+            }
+        }
+        let tail: f64 = cs
+            .remainder()
+            .iter()
+            .zip(vs.remainder())
+            .map(|(&c, &v)| v * x[c])
+            .sum();
+        (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]) + tail
+    }
+
     /// `(earlier column, value)` of the couplings of row `i` (block order).
     fn row(&self, i: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
         let range = self.row_start[i]..self.row_start[i + 1];
@@ -263,8 +286,7 @@ impl BlockTriangular {
             let size = b.rows.len();
             let rhs = &mut self.work[..size];
             for (t, (v, &row)) in rhs.iter_mut().zip(&b.rows).enumerate() {
-                let coupled: f64 = self.couplings.row(start + t).map(|(c, v)| v * dx[c]).sum();
-                *v = r[row] - coupled;
+                *v = r[row] - self.couplings.row_dot(start + t, dx);
             }
             let a = &self.dense[b.offset..b.offset + size * size];
             let range = start..start + size;

@@ -76,12 +76,7 @@ impl<'a> ScaledNlp<'a> {
         } else {
             1.0
         };
-        let mut row_max = vec![0.0f64; self.dims.m];
-        for (&r, v) in self.dims.jacobian.rows.iter().zip(&out.jacobian) {
-            if let Some(rm) = row_max.get_mut(r) {
-                *rm = rm.max(v.abs());
-            }
-        }
+        let row_max = row_maxima(self.dims.m, &self.dims.jacobian.rows, &out.jacobian);
         for (i, rm) in row_max.iter().enumerate() {
             let s = if *rm > max_gradient {
                 max_gradient / rm
@@ -96,6 +91,28 @@ impl<'a> ScaledNlp<'a> {
             self.objective_scale == 1.0 && self.constraint_scale.iter().all(|&s| s == 1.0);
         Ok(())
     }
+}
+
+/// Largest `|value|` of each of `m` rows. Entries of one row usually come
+/// together (row-major Jacobians), so the running maximum stays in a
+/// register until the row changes.
+fn row_maxima(m: usize, rows: &[usize], values: &[f64]) -> Vec<f64> {
+    let mut row_max = vec![0.0f64; m];
+    let mut current = (usize::MAX, 0.0f64);
+    let flush = |(r, v): (usize, f64), row_max: &mut [f64]| {
+        if let Some(rm) = row_max.get_mut(r) {
+            *rm = rm.max(v);
+        }
+    };
+    for (&r, v) in rows.iter().zip(values) {
+        if r != current.0 {
+            flush(current, &mut row_max);
+            current = (r, 0.0);
+        }
+        current.1 = current.1.max(v.abs());
+    }
+    flush(current, &mut row_max);
+    row_max
 }
 
 impl ScaledNlp<'_> {
@@ -216,5 +233,18 @@ impl IpmProblem for ScaledNlp<'_> {
         check_outputs(x, request, out)?;
         self.scale_output(request, out);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::row_maxima;
+
+    #[test]
+    fn row_maxima_in_any_entry_order() {
+        let rows = [0, 0, 2, 1, 0, 2];
+        let values = [1.0, -3.0, 0.5, -2.0, 2.5, -4.0];
+        assert_eq!(row_maxima(4, &rows, &values), vec![3.0, 2.0, 4.0, 0.0]);
+        assert_eq!(row_maxima(2, &[], &[]), vec![0.0, 0.0]);
     }
 }
