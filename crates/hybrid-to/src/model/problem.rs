@@ -668,6 +668,26 @@ fn position(p: &SparsityPattern, r: usize, c: usize, row_major: bool) -> usize {
     lo
 }
 
+/// Copies the tape outputs `slots` to their `positions` in `out`: straight
+/// over when `in_order`, else scattered (after zeroing when custom terms
+/// add to `out` later).
+fn copy_entries(
+    work: &[f64],
+    slots: &[u32],
+    positions: &[usize],
+    (in_order, custom): (bool, bool),
+    out: &mut [f64],
+) {
+    if in_order {
+        Tape::gather(work, slots, out);
+    } else {
+        if custom {
+            out.iter_mut().for_each(|v| *v = 0.0);
+        }
+        Tape::scatter(work, slots, positions, out);
+    }
+}
+
 /// True when `positions` is `0, 1, ..., len − 1`.
 fn in_order(positions: &[usize], len: usize) -> bool {
     positions.len() == len && positions.iter().enumerate().all(|(k, &p)| k == p)
@@ -756,26 +776,14 @@ impl Nlp for Problem {
         let base = base + self.grad_vars.len();
         if request.jacobian {
             let slots = tape.slots(base..base + self.jac_pos.len());
-            if self.jac_in_order {
-                Tape::gather(work, slots, &mut out.jacobian);
-            } else {
-                if self.custom_jac {
-                    out.jacobian.iter_mut().for_each(|v| *v = 0.0);
-                }
-                Tape::scatter(work, slots, &self.jac_pos, &mut out.jacobian);
-            }
+            let order = (self.jac_in_order, self.custom_jac);
+            copy_entries(work, slots, &self.jac_pos, order, &mut out.jacobian);
         }
         let base = base + self.jac_pos.len();
         if request.hessian.is_some() {
             let slots = tape.slots(base..base + self.hess_pos.len());
-            if self.hess_in_order {
-                Tape::gather(work, slots, &mut out.hessian);
-            } else {
-                if self.custom_hess {
-                    out.hessian.iter_mut().for_each(|v| *v = 0.0);
-                }
-                Tape::scatter(work, slots, &self.hess_pos, &mut out.hessian);
-            }
+            let order = (self.hess_in_order, self.custom_hess);
+            copy_entries(work, slots, &self.hess_pos, order, &mut out.hessian);
         }
         if !self.customs.is_empty() {
             self.eval_customs(x, request, out)?;

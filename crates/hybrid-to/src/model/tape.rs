@@ -438,12 +438,16 @@ mod tests {
         // x_first * x_last + sin(x_last) over more variables than the
         // unchecked path's slots, and the same expression over two.
         let n = SMALL_WORK + 10;
-        let mut g = GraphData::default();
-        let a = g.var(0);
-        let b = g.var(n as u32 - 1);
-        let ab = g.mul(a, b);
-        let s = g.unary(UnaryOp::Sin, b);
-        let out = g.add(ab, s);
+        let expression = |last: u32| {
+            let mut g = GraphData::default();
+            let a = g.var(0);
+            let b = g.var(last);
+            let ab = g.mul(a, b);
+            let s = g.unary(UnaryOp::Sin, b);
+            let out = g.add(ab, s);
+            (g, out)
+        };
+        let (g, out) = expression(n as u32 - 1);
         let big = Tape::compile(&g, &[out], n, 0);
         assert!(big.work_len() > SMALL_WORK);
         let mut x = vec![0.0; n];
@@ -454,12 +458,7 @@ mod tests {
         let mut values = [0.0];
         Tape::gather(&w, &big.outputs, &mut values);
 
-        let mut g = GraphData::default();
-        let a = g.var(0);
-        let b = g.var(1);
-        let ab = g.mul(a, b);
-        let s = g.unary(UnaryOp::Sin, b);
-        let out = g.add(ab, s);
+        let (g, out) = expression(1);
         let small = Tape::compile(&g, &[out], 2, 0);
         let mut w = small.work();
         assert_eq!(w.len(), SMALL_WORK);

@@ -44,7 +44,8 @@
 //!   as data ([`IpmSolver::iteration_log`]).
 //!
 //! # Limitations
-//! - no watchdog, no quasi-Newton Hessian, no second restoration level: a
+//! - no watchdog in the filter line search (the square-system path has
+//!   one), no quasi-Newton Hessian, no second restoration level: a
 //!   failure inside the restoration phase ends the solve;
 //! - an evaluation error at a trial point is not retried with a shorter
 //!   step once the line search gives up; the solve ends with
