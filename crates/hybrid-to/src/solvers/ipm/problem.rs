@@ -1,7 +1,9 @@
 //! The problem as the IPM core sees it: cached dimensions and bounds, an
 //! evaluation that checks finiteness, and gradient-based scaling.
 
-use crate::nlp::{EvalError, EvalOutput, EvalRequest, HessianRequest, Nlp, NlpBounds, NlpDims};
+use crate::nlp::{
+    first_non_finite, EvalError, EvalOutput, EvalRequest, HessianRequest, Nlp, NlpBounds, NlpDims,
+};
 
 /// What the IPM core iterates on: the user's problem behind scaling, or
 /// the restoration problem built on top of it.
@@ -53,6 +55,11 @@ impl<'a> ScaledNlp<'a> {
         }
     }
 
+    /// Gives back the structure passed to [`ScaledNlp::new`].
+    pub fn into_dims(self) -> NlpDims {
+        self.dims
+    }
+
     /// Ipopt's gradient-based scaling: each of `f` and `g_i` is scaled so
     /// that its largest gradient entry at `x` is at most `max_gradient`
     /// (never scaled up). Evaluates first derivatives at `x`.
@@ -69,12 +76,7 @@ impl<'a> ScaledNlp<'a> {
         } else {
             1.0
         };
-        let mut row_max = vec![0.0f64; self.dims.m];
-        for (&r, v) in self.dims.jacobian.rows.iter().zip(&out.jacobian) {
-            if let Some(rm) = row_max.get_mut(r) {
-                *rm = rm.max(v.abs());
-            }
-        }
+        let row_max = row_maxima(self.dims.m, &self.dims.jacobian.rows, &out.jacobian);
         for (i, rm) in row_max.iter().enumerate() {
             let s = if *rm > max_gradient {
                 max_gradient / rm
@@ -89,6 +91,28 @@ impl<'a> ScaledNlp<'a> {
             self.objective_scale == 1.0 && self.constraint_scale.iter().all(|&s| s == 1.0);
         Ok(())
     }
+}
+
+/// Largest `|value|` of each of `m` rows. Entries of one row usually come
+/// together (row-major Jacobians), so the running maximum stays in a
+/// register until the row changes.
+fn row_maxima(m: usize, rows: &[usize], values: &[f64]) -> Vec<f64> {
+    let mut row_max = vec![0.0f64; m];
+    let mut current = (usize::MAX, 0.0f64);
+    let flush = |(r, v): (usize, f64), row_max: &mut [f64]| {
+        if let Some(rm) = row_max.get_mut(r) {
+            *rm = rm.max(v);
+        }
+    };
+    for (&r, v) in rows.iter().zip(values) {
+        if r != current.0 {
+            flush(current, &mut row_max);
+            current = (r, 0.0);
+        }
+        current.1 = current.1.max(v.abs());
+    }
+    flush(current, &mut row_max);
+    row_max
 }
 
 impl ScaledNlp<'_> {
@@ -125,7 +149,7 @@ pub(crate) fn check_finite(
     quantity: &str,
     x: &[f64],
 ) -> Result<(), EvalError> {
-    match values.iter().position(|v| !v.is_finite()) {
+    match first_non_finite(values) {
         None => Ok(()),
         Some(k) => Err(EvalError::NonFinite {
             term: format!("{what}[{k}]"),
@@ -209,5 +233,18 @@ impl IpmProblem for ScaledNlp<'_> {
         check_outputs(x, request, out)?;
         self.scale_output(request, out);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::row_maxima;
+
+    #[test]
+    fn row_maxima_in_any_entry_order() {
+        let rows = [0, 0, 2, 1, 0, 2];
+        let values = [1.0, -3.0, 0.5, -2.0, 2.5, -4.0];
+        assert_eq!(row_maxima(4, &rows, &values), vec![3.0, 2.0, 4.0, 0.0]);
+        assert_eq!(row_maxima(2, &[], &[]), vec![0.0, 0.0]);
     }
 }
