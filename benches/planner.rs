@@ -5,7 +5,8 @@
 //! - `{scenario}_cold`: the first plan from the cold guess, model already compiled;
 //! - `{scenario}_stored_guess`: the first plan warm from the stored guess (the plan of
 //!   the nominal throw, as `SystemSettings::stored_guess` primes it before the run);
-//! - `{scenario}_replan_4ms`: the re-plan 4 ms later, warm from the first plan.
+//! - `{scenario}_replan_4ms`: the first re-plan, 4 ms later, warm from that first plan
+//!   (as in the loop; later re-plans, with the estimate settled, take fewer iterations).
 
 use std::time::{Duration, Instant};
 
@@ -133,6 +134,7 @@ fn bench(c: &mut Criterion) {
                 timed(
                     iters,
                     |p| {
+                        let _ = p.prime(&inputs.stored);
                         let _ = p.plan(&inputs.first);
                     },
                     |p| plan(p, &inputs.replan),
