@@ -173,9 +173,10 @@ pub struct PlannerConfig {
     /// to a second. An iteration count rather than a wall-time limit keeps simulated
     /// runs deterministic whatever the machine's load.
     pub replan_max_iter: usize,
-    /// Overall (scaled) KKT error at which a warm re-plan may stop early, provided
-    /// its constraints already hold to [`Self::replan_constraint_tol`]. Default 1e-3:
-    /// what a re-plan executes is its primal trajectory, and once that is feasible the
+    /// Overall (scaled) KKT error at which a warm solve (every re-plan, and the first
+    /// plan from a stored guess) may stop early, provided its constraints already hold
+    /// to [`Self::replan_constraint_tol`]. Default 1e-3: what a plan executes is its
+    /// primal trajectory, and once that is feasible the
     /// last digits of optimality change the objective by ~1e-5 relative (nominal
     /// swing: the first re-plan stops after 7 instead of 14 iterations). Set it to
     /// [`Self::tol`] to run every re-plan to full convergence.
