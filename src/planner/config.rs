@@ -176,10 +176,10 @@ pub struct PlannerConfig {
     /// Overall (scaled) KKT error at which a warm solve (every re-plan, and the first
     /// plan from a stored guess) may stop early, provided its constraints already hold
     /// to [`Self::replan_constraint_tol`]. Default 1e-3: what a plan executes is its
-    /// primal trajectory, and once that is feasible the
-    /// last digits of optimality change the objective by ~1e-5 relative (nominal
-    /// swing: the first re-plan stops after 7 instead of 14 iterations). Set it to
-    /// [`Self::tol`] to run every re-plan to full convergence.
+    /// primal trajectory, and once that is feasible the last digits of optimality
+    /// change the objective by ~1e-5 relative (nominal swing: the first re-plan stops
+    /// after 7 instead of 14 iterations). Set it to [`Self::tol`] to run every warm
+    /// solve to full convergence.
     pub replan_acceptable_tol: f64,
     /// Largest constraint violation (unscaled) of such an early stop. Default 1e-6.
     pub replan_constraint_tol: f64,
