@@ -81,6 +81,21 @@ pub struct PlannerConfig {
     /// standoff is closed in the last 0.35 s; a pad that touches `e` early arrives at
     /// about `√(2 a e)`, 0.07 m/s for 5 mm).
     pub approach_deceleration: f64,
+    /// Landing speed margin `m` (aware; m/s): at the guarded approach knots the pad's
+    /// normal closing speed `v` on its predicted face obeys `v² <= 2 a g + m²`, with
+    /// `g` the gap to the face and `a` = [`Self::approach_deceleration`]. The standoff
+    /// alone bounds the gap, not the speed at it, so a plan could brake late; with the
+    /// cap, a pad that meets the face at a gap error `e` touches at most at
+    /// `√(2 a e + m²)`. The cap applies to warm solves (re-plans, and the first plan
+    /// from a stored guess): from a cold guess it often led the IPM to a local optimum
+    /// that holds the pads back and slams them into the face at the contact knot.
+    /// Default 0.12.
+    pub landing_speed_margin: f64,
+    /// Weight of the landing cap's slack (per (m/s)² of closing speed² above the cap).
+    /// Default 1e3: the cap holds wherever it can and gives way where it cannot, e.g. a
+    /// plan started 0.25 s ahead with the pads 12 cm out, or a fast-spinning face
+    /// sweeping toward the pad.
+    pub w_landing: f64,
     /// The standoff applies at approach knots where the predicted CoM is within this
     /// distance of its position at contact (m). Default 0.3; farther away the
     /// object cannot reach the pads, and the infinite plane of a yawed or tumbling
@@ -208,6 +223,8 @@ impl Default for PlannerConfig {
             max_pad_speed: 1.0,
             approach_standoff: 0.03,
             approach_deceleration: 0.5,
+            landing_speed_margin: 0.12,
+            w_landing: 1e3,
             approach_guard_distance: 0.3,
             approach_stiffness: 3000.0,
             hold_stiffness: 3000.0,
@@ -341,6 +358,8 @@ impl PlannerConfig {
             ("impact_mass", self.impact_mass),
             ("agnostic_stiffness", self.agnostic_stiffness),
             ("approach_deceleration", self.approach_deceleration),
+            ("landing_speed_margin", self.landing_speed_margin),
+            ("w_landing", self.w_landing),
             ("approach_stiffness", self.approach_stiffness),
             ("hold_stiffness", self.hold_stiffness),
             ("hold_ramp_time", self.hold_ramp_time),

@@ -367,14 +367,24 @@ fn add_constraints<'g>(
         }
         for n in 1..l.nf {
             let x = sym.pad_free(k, n).0;
-            // Outside the (predicted) contact face's plane before contact.
+            // Outside the (predicted) contact face's plane before contact, closing
+            // on it no faster than the landing allows (the cap is open far away):
+            // a pad that meets the face early, at gap `e`, then touches at most at
+            // `√(2 a e + m²)`.
             let plane = l.plane(k, n);
             let point = sym.v3(plane);
             let normal = sym.v3(plane + 3);
-            rows.geq0(
-                &format!("pad{k} outside n={n}"),
-                &[-dot(&normal, &sub(&x, &point))],
-            )?;
+            let closing = dot(&normal, &sub(&sym.pad_free(k, n).1, &sym.v3(plane + 6)));
+            let (cap_slope, cap_offset) = (sym.at(plane + 9), sym.at(plane + 10));
+            let gap = -dot(&normal, &sub(&x, &point));
+            rows.geq0(&format!("pad{k} outside n={n}"), &[gap])?;
+            if let Some(&slack) = l.landing_slack[k].get(n - 1) {
+                // Only closing is capped (`max(v, 0)²`, C¹): a face sweeping toward the
+                // pad may be met by a pad moving back.
+                let closing_sq = closing * (closing + closing.abs()) * 0.5;
+                let room = cap_slope * gap + cap_offset + sym.at(slack) - closing_sq;
+                rows.geq0(&format!("pad{k} landing n={n}"), &[room])?;
+            }
             let d = sub(&x, &centre);
             rows.leq0(&format!("pad{k} workspace n={n}"), &[norm2(&d) - rw2])?;
         }
@@ -477,6 +487,15 @@ fn add_cost<'g>(
     builder.add_cost_expr("final spin", spin)?;
     if !aware {
         return Ok(());
+    }
+    // The landing cap's slack (an exact penalty: zero wherever the cap can hold).
+    for slacks in &l.landing_slack {
+        for (n, &at) in slacks.iter().enumerate() {
+            builder.add_cost_expr(
+                &format!("landing n={}", n + 1),
+                sym.at(at) * config.w_landing,
+            )?;
+        }
     }
     // Stiffness² integral per mode.
     let counts = [l.ns, l.nc - l.ns];

@@ -251,16 +251,21 @@ pub(crate) fn prepare(
 /// How far inside the object an inactive approach plane is moved (m).
 const INACTIVE_PLANE_DEPTH: f64 = 10.0;
 
+/// Closing-speed cap where the landing does not apply (m/s): never binds.
+const OPEN_CLOSING_SPEED: f64 = 100.0;
+
 impl Prepared {
-    /// The parameter block of `layout` for this input.
+    /// The parameter block of `layout` for this input; `landing`: whether the landing
+    /// cap applies (warm solves only, see [`PlannerConfig::landing_speed_margin`]).
     pub fn parameters(
         &self,
         config: &PlannerConfig,
         layout: &Layout,
         input: &PlanningInput,
+        landing: bool,
     ) -> Vec<f64> {
         let mut p = vec![0.0; layout.param_len];
-        let mut put = |at: usize, v: &Vector3<f64>| {
+        let mut put = |at: usize, v: &[f64]| {
             for (i, x) in v.iter().enumerate() {
                 if let Some(slot) = p.get_mut(at + i) {
                     *slot = *x;
@@ -268,21 +273,24 @@ impl Prepared {
             }
         };
         let contact = self.approach.last().copied().unwrap_or(input.object_state);
-        put(param::POS, &contact.position);
+        put(param::POS, contact.position.as_slice());
         for i in 0..3 {
-            put(param::ROT + 3 * i, &self.rotation.row(i).transpose());
+            put(
+                param::ROT + 3 * i,
+                self.rotation.row(i).transpose().as_slice(),
+            );
         }
-        put(param::VEL, &contact.linear_velocity);
-        put(param::OMEGA, &self.omega_body);
+        put(param::VEL, contact.linear_velocity.as_slice());
+        put(param::OMEGA, self.omega_body.as_slice());
         for (k, (c, start)) in self.contacts.iter().zip(&input.arms).enumerate() {
             let base = param::ARM + k * param::ARM_LEN;
-            put(base + param::R, &c.point);
-            put(base + param::NU, &c.normal);
-            put(base + param::T1, &c.t1);
-            put(base + param::T2, &c.t2);
-            put(base + param::RPAD, &c.pad);
-            put(base + param::XE0, &start.position);
-            put(base + param::VE0, &start.velocity);
+            put(base + param::R, c.point.as_slice());
+            put(base + param::NU, c.normal.as_slice());
+            put(base + param::T1, c.t1.as_slice());
+            put(base + param::T2, c.t2.as_slice());
+            put(base + param::RPAD, c.pad.as_slice());
+            put(base + param::XE0, start.position.as_slice());
+            put(base + param::VE0, start.velocity.as_slice());
             for n in 1..layout.nf {
                 let Some(s) = self.approach.get(n) else {
                     continue;
@@ -293,6 +301,16 @@ impl Prepared {
                 let lead = (layout.nf - n) as f64 * self.dt_free;
                 let near = (s.position - contact.position).norm() <= config.approach_guard_distance;
                 let aware = self.structure.variant == PlannerVariant::Aware;
+                // Landing cap `v² <= 2 a (g + standoff) + m²` on the closing speed `v`
+                // at plane gap `g`: stored as `(2 a, 2 a standoff + m²)`.
+                let (cap_slope, cap_offset) = if landing && near && aware {
+                    let a = config.approach_deceleration;
+                    let m = config.landing_speed_margin;
+                    let standoff = config.approach_standoff.min(0.5 * a * lead * lead);
+                    (2.0 * a, 2.0 * a * standoff + m * m)
+                } else {
+                    (0.0, OPEN_CLOSING_SPEED * OPEN_CLOSING_SPEED)
+                };
                 let standoff = if near && aware {
                     config
                         .approach_standoff
@@ -307,11 +325,14 @@ impl Prepared {
                     -INACTIVE_PLANE_DEPTH
                 };
                 // The inward normal: the plane moves out by the standoff.
-                put(at, &(s.position + r * c.pad - normal * standoff));
-                put(at + 3, &normal);
+                put(at, (s.position + r * c.pad - normal * standoff).as_slice());
+                put(at + 3, normal.as_slice());
+                let face_velocity = s.linear_velocity + s.angular_velocity.cross(&(r * c.pad));
+                put(at + 6, face_velocity.as_slice());
+                put(at + 9, &[cap_slope, cap_offset]);
             }
         }
-        put(param::FINAL_VEL, &self.final_velocity);
+        put(param::FINAL_VEL, self.final_velocity.as_slice());
         if let Some(slot) = p.get_mut(param::DT_FREE) {
             *slot = self.dt_free;
         }

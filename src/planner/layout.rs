@@ -45,8 +45,12 @@ pub(crate) mod param {
     /// belt's velocity on the conveyor (the catch moves with the belt).
     pub const FINAL_VEL: usize = TENSION + 1;
     /// First face plane of the approach: per arm and approach knot, the
-    /// predicted pad-centre point and the inward world normal (6 each).
+    /// predicted pad-centre point, the inward world normal, the velocity of that
+    /// point and the landing cap on the pad's closing speed ([`PLANE_LEN`] each).
     pub const PLANES: usize = FINAL_VEL + 3;
+    /// Entries per approach plane: point (3), normal (3), point velocity (3),
+    /// landing cap slope and offset (2).
+    pub const PLANE_LEN: usize = 11;
 }
 
 /// Offsets of the variable groups (entries of `x`).
@@ -83,6 +87,8 @@ pub(crate) struct Layout {
     pub target: [[Option<usize>; 2]; 2],
     /// `[j]` tether tension (tether only; `j = 0` is a parameter).
     pub tension: Vec<Option<usize>>,
+    /// `[arm][n − 1]`, approach knots `1..nf`: slack of the landing cap (aware).
+    pub landing_slack: [Vec<usize>; 2],
     /// Bounds of every entry.
     pub lower: Vec<f64>,
     /// Bounds of every entry.
@@ -176,7 +182,15 @@ impl Layout {
                 *t = Some(a.take(format!("T_{j}"), 1, 0.0, inf));
             }
         }
-        let param_len = param::PLANES + 2 * (nf - 1) * 6;
+        let mut landing_slack: [Vec<usize>; 2] = [Vec::new(), Vec::new()];
+        if aware {
+            for (k, slack) in landing_slack.iter_mut().enumerate() {
+                for n in 1..nf {
+                    slack.push(a.take(format!("landing{k}_{n}"), 1, 0.0, inf));
+                }
+            }
+        }
+        let param_len = param::PLANES + 2 * (nf - 1) * param::PLANE_LEN;
         let params = a.take("params".to_owned(), param_len, 0.0, 0.0);
         Self {
             n: a.n,
@@ -196,6 +210,7 @@ impl Layout {
             alpha,
             target,
             tension,
+            landing_slack,
             lower: a.lower,
             upper: a.upper,
             blocks: a.blocks,
@@ -215,7 +230,7 @@ impl Layout {
 
     /// Offset of the face plane of arm `k` at approach knot `n` (`1..nf`).
     pub fn plane(&self, k: usize, n: usize) -> usize {
-        self.params + param::PLANES + (k * (self.nf - 1) + (n - 1)) * 6
+        self.params + param::PLANES + (k * (self.nf - 1) + (n - 1)) * param::PLANE_LEN
     }
 
     /// Offset of arm `k`'s parameter block.

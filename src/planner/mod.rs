@@ -235,9 +235,24 @@ fn cold_solve(
     params: &[f64],
     settings: IpmSettings,
 ) -> Result<Solution, PlannerError> {
+    fix_parameters(compiled, params);
     compiled.nlp.start = guess::cold_guess(config, &compiled.layout, prep, input, params);
     compiled.solver = IpmSolver::new(settings).map_err(|e| PlannerError::Model(e.to_string()))?;
     Ok(compiled.solver.solve(&mut compiled.nlp))
+}
+
+/// Fixes the parameter variables at `params` (their bounds).
+fn fix_parameters(compiled: &mut Compiled, params: &[f64]) {
+    for (i, p) in params.iter().enumerate() {
+        let j = compiled.layout.params + i;
+        if let (Some(lo), Some(hi)) = (
+            compiled.nlp.bounds.x_lower.get_mut(j),
+            compiled.nlp.bounds.x_upper.get_mut(j),
+        ) {
+            *lo = *p;
+            *hi = *p;
+        }
+    }
 }
 
 /// Barrier settings of a cold solve; [`Planner::prime`] retries with the others.
@@ -408,7 +423,7 @@ impl Planner {
                 formulation::ContactEnvironment::Tether { .. }
             );
             let layout = Layout::new(&self.config, self.variant, tether);
-            let params = prep.parameters(&self.config, &layout, input);
+            let params = prep.parameters(&self.config, &layout, input, false);
             let x0 = guess::cold_guess(&self.config, &layout, &prep, input, &params);
             let built = formulation::build(&self.config, &prep.structure, &layout, &x0)?;
             let problem = built.problem;
@@ -437,20 +452,12 @@ impl Planner {
         let Some(compiled) = self.compiled.as_mut() else {
             return Err(PlannerError::Model("no compiled model".to_owned()));
         };
-        let params = prep.parameters(config, &compiled.layout, input);
-        for (i, p) in params.iter().enumerate() {
-            let j = compiled.layout.params + i;
-            if let (Some(lo), Some(hi)) = (
-                compiled.nlp.bounds.x_lower.get_mut(j),
-                compiled.nlp.bounds.x_upper.get_mut(j),
-            ) {
-                *lo = *p;
-                *hi = *p;
-            }
-        }
+        let cold_params = prep.parameters(config, &compiled.layout, input, false);
         let previous = self.previous.as_ref().filter(|_| warm_allowed);
         let (solution, warm) = match previous {
             Some(prev) => {
+                let params = prep.parameters(config, &compiled.layout, input, true);
+                fix_parameters(compiled, &params);
                 let x = guess::shifted_guess(
                     &compiled.layout,
                     &prev.solution.x,
@@ -472,14 +479,15 @@ impl Planner {
                 let _ = compiled.solver.set_settings(settings);
                 let warm = compiled.solver.solve_from(&mut compiled.nlp, &start);
                 if prev.stored && !warm.status.is_success() {
-                    let cold = cold_solve(compiled, config, &prep, input, &params, cold_settings)?;
+                    let cold =
+                        cold_solve(compiled, config, &prep, input, &cold_params, cold_settings)?;
                     (cold, false)
                 } else {
                     (warm, true)
                 }
             }
             None => (
-                cold_solve(compiled, config, &prep, input, &params, cold_settings)?,
+                cold_solve(compiled, config, &prep, input, &cold_params, cold_settings)?,
                 false,
             ),
         };
