@@ -14,9 +14,7 @@ use crate::state::RigidBodyState;
 
 mod jacobian;
 
-#[cfg(test)]
-pub(crate) use jacobian::midpoint;
-pub(crate) use jacobian::{Matrix6, ROTATIONAL, SHORT_STEP, TRANSLATIONAL};
+pub(crate) use jacobian::{midpoint, Blocks, Matrix6, ROTATIONAL, SHORT_STEP, TRANSLATIONAL};
 
 /// Raw integration variables; the quaternion may leave the unit sphere inside a step.
 #[derive(Clone, Copy)]

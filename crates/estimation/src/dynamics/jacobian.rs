@@ -40,7 +40,7 @@ pub(crate) const SHORT_STEP: f64 = 0.01;
 /// A 3 x 12 block of rows of an error-state Jacobian.
 type Rows3 = SMatrix<f64, 3, 12>;
 /// Four 3 x 3 blocks of rows of an error-state Jacobian over `(p, theta, v, omega)`.
-type Blocks = [Matrix3<f64>; 4];
+pub(crate) type Blocks = [Matrix3<f64>; 4];
 
 /// `[0 .. M .. 0]`: `m` placed in the columns of the error block starting at `col`.
 fn rows_at(col: usize, m: &Matrix3<f64>) -> Rows3 {
@@ -383,6 +383,16 @@ impl Dynamics {
             a0_omega - outer(&y, &jl[3]),
         ];
         (acc, alpha)
+    }
+
+    /// The tether's acceleration rows of `A(s)` (`d acc / dx`, `d alpha / dx`) as 3 x 3
+    /// blocks over the columns `(p, theta, v, omega)`; `None` without a tether.
+    pub(crate) fn tether_rate_blocks(&self, s: &RigidBodyState) -> Option<(Blocks, Blocks)> {
+        let Environment::Tether(t) = &self.environment else {
+            return None;
+        };
+        let r = *s.orientation.to_rotation_matrix().matrix();
+        Some(self.tether_blocks(t, &r, s))
     }
 
     /// Jacobian of [`Dynamics::project`] at `s` (identity without a tether).

@@ -616,8 +616,8 @@ mod tests {
     use nalgebra::{SMatrix, UnitQuaternion, Vector3};
 
     /// One EKF update written the straightforward way: dense 12 x 12 products throughout,
-    /// `F = I + hA + (hA)^2 / 2` at the step's midpoint (times the tether's projection
-    /// Jacobian), `P = F P F^T + Q`, the textbook gain `K = P H^T S^-1` and the Joseph form.
+    /// `F = I + hA + (hA)^2 / 2` at the step's midpoint (the tether: the same on its
+    /// tangent coordinates, [`tangent_step_jacobian`]), `P = F P F^T + Q`, the textbook gain `K = P H^T S^-1` and the Joseph form.
     /// The tether: the prediction conditioned on the constraint `C(x) dx = 0` (a noiseless
     /// measurement, `P - P C^T (C P C^T)^-1 C P`), and after the pose update the state
     /// projected and the covariance carried to the tangent space there (below).
@@ -628,11 +628,13 @@ mod tests {
         assert_eq!(n, 1);
         let raw = d.rk4(&est.state, h);
         let a = d.rate_jacobian(&midpoint(&est.state, &raw)) * h;
-        let mut f = Covariance::identity() + a + a * a * 0.5;
-        f = d.projection_jacobian(&raw) * f;
+        let x = d.flow(&est.state, dt);
+        let f = match (d.constraint_jacobian(&est.state), d.constraint_jacobian(&x)) {
+            (Some(c0), Some(c1)) => tangent_step_jacobian(&c0, &c1, &a),
+            _ => Covariance::identity() + a + a * a * 0.5,
+        };
         let mut p = f * est.covariance * f.transpose();
         ekf.add_process_noise(&mut p, dt);
-        let x = d.flow(&est.state, dt);
         if let Some(c) = d.constraint_jacobian(&x) {
             let s = c * p * c.transpose();
             p -= p * c.transpose() * s.try_inverse().unwrap_or_else(SMatrix::zeros) * c * p;
@@ -682,6 +684,36 @@ mod tests {
             out.covariance = pi * out.covariance * pi.transpose();
         }
         out
+    }
+
+    /// The tether's step Jacobian written densely: with `K` selecting the ten kept error
+    /// coordinates (all but `dp_k`, `dv_k`, `k` the axis of the largest tether component),
+    /// `T(C) = K - E (C E)^-1 C K` the tangent basis, `T_mid = (T(c0) + T(c1)) / 2`,
+    /// `hA_r = K^T (hA) T_mid` and `F = T(c1) (I + hA_r + (hA_r)^2 / 2) K^T`.
+    fn tangent_step_jacobian(
+        c0: &SMatrix<f64, 2, 12>,
+        c1: &SMatrix<f64, 2, 12>,
+        ha: &Covariance,
+    ) -> Covariance {
+        let k = (0..3)
+            .max_by(|&a, &b| c0[(0, a)].abs().total_cmp(&c0[(0, b)].abs()))
+            .unwrap_or(2);
+        let mut e = SMatrix::<f64, 12, 2>::zeros();
+        e[(k, 0)] = 1.0;
+        e[(6 + k, 1)] = 1.0;
+        let kept: Vec<usize> = (0..12).filter(|&i| i != k && i != 6 + k).collect();
+        let mut sel = SMatrix::<f64, 12, 10>::zeros();
+        for (j, &i) in kept.iter().enumerate() {
+            sel[(i, j)] = 1.0;
+        }
+        let basis = |c: &SMatrix<f64, 2, 12>| {
+            let ce_inv = (c * e).try_inverse().unwrap_or_else(SMatrix::zeros);
+            sel - e * ce_inv * c * sel
+        };
+        let (t0, t1) = (basis(c0), basis(c1));
+        let har = sel.transpose() * ha * (t0 + t1) * 0.5;
+        let phi = SMatrix::<f64, 10, 10>::identity() + har + har * har * 0.5;
+        t1 * phi * sel.transpose()
     }
 
     /// A filter past its batch window on a noisy throw or swing, and the next samples.

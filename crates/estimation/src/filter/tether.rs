@@ -18,11 +18,15 @@
 //!   constraint; it is conditioned on `C(x') dx = 0`:
 //!   `Q_c = Q - Q C^T (C Q C^T)^-1 C Q`, which together equals conditioning
 //!   `F P F^T + Q` on the constraint.
-//!   One integration step (the 250 Hz case) forms `F_r = S J_p Phi T` directly from the
-//!   step's `Phi = I + hA + (hA)^2 / 2` and the constraint Jacobian `C'` at the projected
-//!   state: on the constraint the projection's Jacobian is `J_p = I - N C'` (`N`: the
-//!   tether direction in the position and velocity rows), so
-//!   `S J_p Phi T = S Phi T - (S N) (C' Phi T)`, two dot products per column.
+//!   One integration step (the 250 Hz case) does not form a 12 x 12 Jacobian at all: the
+//!   flow keeps the constraint, so it maps tangent spaces into tangent spaces and the
+//!   tangent coordinates obey `d delta / dt = A_r delta` with `A_r = S A T` (`S` is a
+//!   fixed selection). `F_r = I + h A_r + (h A_r)^2 / 2` with `A_r` at the step's
+//!   midpoint (`T` there: the mean of the bases at both ends), the same second order as
+//!   the 12 x 12 `S J_p (I + hA + (hA)^2 / 2) T` it replaces (both 4e-6 from central
+//!   differences of the step, 2e-7 apart; `tests` below). Of `A_r`, only the two kept
+//!   velocity rows and the three angular-velocity rows are dynamic; the kinematic rows
+//!   are unit rows and `[omega]x` (see [`reduced_step_map`]).
 //! * Pose update on `Sigma` with `H_r = H T` (five unit rows and the row of `dp_k`).
 //! * The corrected state is projected onto the constraint and `Sigma` carried over: the
 //!   kept coordinates unchanged, the eliminated ones re-derived from the constraint at the
@@ -41,7 +45,7 @@ use nalgebra::SMatrix;
 use super::correction::Innovation;
 use super::settings::EkfSettings;
 use super::{pose_residual, Estimate};
-use crate::dynamics::{Dynamics, SHORT_STEP};
+use crate::dynamics::{midpoint, Blocks, Dynamics, SHORT_STEP};
 use crate::error::{EstimationError, Result};
 use crate::measurement::ValidPose;
 use crate::sparse::{congruence_dense_into, Square};
@@ -154,29 +158,33 @@ impl TangentBasis {
         }
     }
 
-    /// `S J_p M T` for a 12 x 12 map `m` (a flow Jacobian) from this tangent space into the
-    /// error space at a state whose basis eliminates the same axis. `c`: the constraint
-    /// Jacobian `C'` at the projected state, standing for the tether projection's Jacobian
-    /// `J_p = I - N C'` (`None`: `m` already includes it, `J_p = I`).
-    ///
-    /// Why `J_p = I - N C'`: the projection moves the COM along the tether direction `n`
-    /// and removes the attachment point's velocity along `n`, so with `N = [n in the
-    /// position rows, n in the velocity rows]` (12 x 2, `C' N = I` because
-    /// `g . n = 0`) its Jacobian at a state on the constraint is exactly `I - N C'`. The
-    /// raw RK4 state is off the constraint only by the step's integration drift `e` (the
-    /// exact flow keeps the constraint), which enters `J_p` as `O(e)`: the length error
-    /// `beta = (L - |d|) / |d|` and the rate `n . da/dt` (together 3e-11 relative to the
-    /// product over a 4 ms step, `tests` below). So `S J_p M T = S M T - (S N) (C' M T)`:
-    /// two dot products per column instead of the projection's 3 x 12 position and
-    /// velocity rows.
-    ///
-    /// Column by column: `g = (M T)[:, b]` is three columns of `m`; the kept rows are
-    /// gathered and the kept position and velocity rows corrected by `n_i (C' g)`.
-    pub(super) fn reduce(&self, m: &Covariance, c: Option<&ConstraintJacobian>) -> Tangent {
+    /// `S M T` for a 12 x 12 map `m` (a flow Jacobian including the projection's) from
+    /// this tangent space into the error space at a state whose basis eliminates the same
+    /// axis. Column by column: `(M T)[:, b]` is three columns of `m`, its kept rows
+    /// gathered.
+    pub(super) fn reduce(&self, m: &Covariance) -> Tangent {
         match self.axis {
-            0 => reduce_on::<0>(&self.eliminated, m, c),
-            1 => reduce_on::<1>(&self.eliminated, m, c),
-            _ => reduce_on::<2>(&self.eliminated, m, c),
+            0 => reduce_on::<0>(&self.eliminated, m),
+            1 => reduce_on::<1>(&self.eliminated, m),
+            _ => reduce_on::<2>(&self.eliminated, m),
+        }
+    }
+
+    /// The rows of the reduced rate matrix `A_r = S A T_mid` that are not fixed by the
+    /// kinematics: the kept velocity axes (two rows of `d acc / dx`) and the three rows of
+    /// `d alpha / dx`, each over the ten tangent coordinates. `T_mid` is the basis halfway
+    /// along the step, the mean of this one and `next`'s (both eliminate the same axis;
+    /// the basis is smooth in the state, so the mean is the midpoint's to `O(h^2)`).
+    /// Row `i` of `A T` is `A[i, kept] + A[i, dp_k] m_0 + A[i, dv_k] m_1` (`m`: the
+    /// eliminated rows of `T_mid`).
+    fn rate_rows(&self, next: &Self, acc: &Blocks, alpha: &Blocks) -> [[f64; NT]; 5] {
+        let m: [[f64; NT]; 2] = std::array::from_fn(|r| {
+            std::array::from_fn(|j| 0.5 * (self.eliminated[r][j] + next.eliminated[r][j]))
+        });
+        match self.axis {
+            0 => rate_rows_on::<0>(&m, acc, alpha),
+            1 => rate_rows_on::<1>(&m, acc, alpha),
+            _ => rate_rows_on::<2>(&m, acc, alpha),
         }
     }
 
@@ -338,6 +346,31 @@ fn expand_on<const K: usize>(eliminated: &[[f64; NT]; 2], sigma: &Tangent, p: &m
     );
 }
 
+/// [`TangentBasis::rate_rows`] for the eliminated axis `K`, with `m` the eliminated rows of
+/// the midpoint basis.
+fn rate_rows_on<const K: usize>(
+    m: &[[f64; NT]; 2],
+    acc: &Blocks,
+    alpha: &Blocks,
+) -> [[f64; NT]; 5] {
+    let kept = KEPT.get(K).copied().unwrap_or(KEPT[2]);
+    let axes = KEPT_AXES.get(K).copied().unwrap_or([0, 1]);
+    let row_of = |blocks: &Blocks, i: usize| -> [f64; NT] {
+        // Row i of A over the 12 error coordinates, then A[i, kept] + A[i, dp_K] m_0 +
+        // A[i, dv_K] m_1.
+        let full: [f64; 12] = std::array::from_fn(|c| blocks[c / 3][(i, c % 3)]);
+        let (at_p, at_v) = (full[K], full[6 + K]);
+        std::array::from_fn(|j| full[kept[j]] + at_p * m[0][j] + at_v * m[1][j])
+    };
+    [
+        row_of(acc, axes[0]),
+        row_of(acc, axes[1]),
+        row_of(alpha, 0),
+        row_of(alpha, 1),
+        row_of(alpha, 2),
+    ]
+}
+
 /// [`TangentBasis::gather`] for the eliminated axis `K`.
 fn gather_on<const K: usize>(p: &Covariance) -> Tangent {
     let kept = KEPT.get(K).copied().unwrap_or(KEPT[2]);
@@ -345,23 +378,12 @@ fn gather_on<const K: usize>(p: &Covariance) -> Tangent {
 }
 
 /// [`TangentBasis::reduce`] for the eliminated axis `K`.
-fn reduce_on<const K: usize>(
-    eliminated: &[[f64; NT]; 2],
-    m: &Covariance,
-    c: Option<&ConstraintJacobian>,
-) -> Tangent {
+fn reduce_on<const K: usize>(eliminated: &[[f64; NT]; 2], m: &Covariance) -> Tangent {
     let (d0, d1) = (block::POSITION + K, block::LINEAR_VELOCITY + K);
     let kept = KEPT.get(K).copied().unwrap_or(KEPT[2]);
     let slice = m.as_slice();
     let column = |k: usize| slice.get(12 * k..12 * k + 12).unwrap_or(&[]);
     let (c0, c1) = (column(d0), column(d1));
-    // Rows of C' (zero without a correction) and the kept axes of n.
-    let rows: [[f64; 12]; 2] = match c {
-        Some(c) => std::array::from_fn(|r| std::array::from_fn(|j| c[(r, j)])),
-        None => [[0.0; 12]; 2],
-    };
-    let axes = KEPT_AXES.get(K).copied().unwrap_or([0, 1]);
-    let n_kept = axes.map(|i| rows[0][i]);
     let mut out = Tangent::zeros();
     for (b, out_col) in out.as_mut_slice().chunks_exact_mut(NT).enumerate() {
         let (m0, m1) = (eliminated[0][b], eliminated[1][b]);
@@ -369,25 +391,76 @@ fn reduce_on<const K: usize>(
         for (((x, a), u), v) in g.iter_mut().zip(column(kept[b])).zip(c0).zip(c1) {
             *x = a + u * m0 + v * m1;
         }
-        // C' g in two lanes (even and odd entries), which the compiler vectorises.
-        let mut cg = [[0.0; 2]; 2];
-        for (lanes, row) in cg.iter_mut().zip(&rows) {
-            for (r, x) in row.chunks_exact(2).zip(g.chunks_exact(2)) {
-                lanes[0] += r[0] * x[0];
-                lanes[1] += r[1] * x[1];
-            }
-        }
-        let (cg0, cg1) = (cg[0][0] + cg[0][1], cg[1][0] + cg[1][1]);
         for (o, &i) in out_col.iter_mut().zip(&kept) {
             *o = g.get(i).copied().unwrap_or(0.0);
         }
-        // Kept slots: positions 0, 1 and velocities 5, 6.
-        for (slot, n) in n_kept.iter().enumerate() {
-            out_col[slot] -= n * cg0;
-            out_col[5 + slot] -= n * cg1;
-        }
     }
     out
+}
+
+/// The step map on the tangent coordinates, `F_r = I + h A_r + (h A_r)^2 / 2`, from the
+/// dynamic rows `b` of `A_r` ([`TangentBasis::rate_rows`]) and `W = [omega]x` at the
+/// midpoint.
+///
+/// In the kept order `(p_a, p_b, theta, v_a, v_b, omega)` the kinematic rows of `A_r` are
+/// fixed: `d(dp_a)/dt = dv_a` (the kept position rows of `A T` are the kept velocity rows
+/// of `T`, unit rows) and `d(dtheta)/dt = W dtheta + domega`, so
+/// `A_r = [[0, 0, 0, I_2, 0], [0, W, 0, 0, I_3], [b]]` and `A_r^2` has the rows `b[0..2]`,
+/// `[0, W^2, 0, 0, W] + b[2..5]` and `b A_r` with
+/// `(b A_r)[r, c] = sum_l b[r, 5 + l] b[l, c] + [c in theta] (b[r, theta] W)[c]
+/// + [c >= 5] b[r, c - 5]`: 5 x 5 x 10 multiply-adds instead of a 12 x 12 product.
+fn reduced_step_map(b: &[[f64; NT]; 5], w: &nalgebra::Matrix3<f64>, h: f64) -> Tangent {
+    let h2 = 0.5 * h * h;
+    let mut rows = [[0.0; NT]; NT];
+    // rows = A_r^2, then F_r = I + h A_r + h2 rows.
+    rows[0] = b[0];
+    rows[1] = b[1];
+    let w2 = w * w;
+    for i in 0..3 {
+        let row = &mut rows[2 + i];
+        *row = b[2 + i];
+        for j in 0..3 {
+            row[2 + j] += w2[(i, j)];
+            row[7 + j] += w[(i, j)];
+        }
+    }
+    for (r, b_row) in b.iter().enumerate() {
+        let mut acc = [0.0; NT];
+        for (l, b_l) in b.iter().enumerate() {
+            let s = b_row[5 + l];
+            for (a, x) in acc.iter_mut().zip(b_l) {
+                *a += s * x;
+            }
+        }
+        for c in 0..3 {
+            acc[2 + c] += b_row[2] * w[(0, c)] + b_row[3] * w[(1, c)] + b_row[4] * w[(2, c)];
+        }
+        for c in 5..NT {
+            acc[c] += b_row[c - 5];
+        }
+        rows[5 + r] = acc;
+    }
+    // + h A_r, into the rows of A_r^2 scaled.
+    let mut phi = [[0.0; NT]; NT];
+    for (p_row, sq) in phi.iter_mut().zip(&rows) {
+        for (x, y) in p_row.iter_mut().zip(sq) {
+            *x = h2 * y;
+        }
+    }
+    for (r, b_row) in b.iter().enumerate() {
+        for (x, y) in phi[5 + r].iter_mut().zip(b_row) {
+            *x += h * y;
+        }
+    }
+    phi[0][5] += h;
+    phi[1][6] += h;
+    for i in 0..3 {
+        for j in 0..3 {
+            phi[2 + i][2 + j] += h * w[(i, j)];
+        }
+        phi[2 + i][7 + i] += h;
+    }
+    Tangent::from_fn(|i, j| phi[i][j] + if i == j { 1.0 } else { 0.0 })
 }
 
 /// The white-acceleration process noise `Q(dt)` by its non-zero entries.
@@ -443,21 +516,24 @@ impl TetherStep<'_> {
             }
         };
         let (n, h) = self.dynamics.steps(dt);
-        let mut f = Covariance::zeros();
-        let (state, c_next, flow) = if n == 1 && h <= SHORT_STEP {
-            // One step: S J_p Phi T without forming J_p Phi.
-            let raw = self
-                .dynamics
-                .short_step_with_jacobian_into(&est.state, h, &mut f);
+        let (state, c_next, next, flow) = if n == 1 && h <= SHORT_STEP {
+            // One step: the reduced rate matrix at the midpoint, F_r = exp(h A_r) to
+            // second order on the tangent coordinates.
+            let raw = self.dynamics.rk4(&est.state, h);
             let state = self.dynamics.project(&raw);
             let c_next = self.dynamics.constraint_jacobian(&state)?;
-            (state, c_next, basis.reduce(&f, Some(&c_next)))
+            let next = TangentBasis::new(&c_next, basis.axis())?;
+            let mid = midpoint(&est.state, &raw);
+            let (acc, alpha) = self.dynamics.tether_rate_blocks(&mid)?;
+            let rows = basis.rate_rows(&next, &acc, &alpha);
+            let flow = reduced_step_map(&rows, &mid.angular_velocity.cross_matrix(), h);
+            (state, c_next, next, flow)
         } else {
             let (state, f) = self.dynamics.flow_with_jacobian(&est.state, dt);
             let c_next = self.dynamics.constraint_jacobian(&state)?;
-            (state, c_next, basis.reduce(&f, None))
+            let next = TangentBasis::new(&c_next, basis.axis())?;
+            (state, c_next, next, basis.reduce(&f))
         };
-        let next = TangentBasis::new(&c_next, basis.axis())?;
         congruence_dense_into(&flow, &basis.gather(&est.covariance), sigma);
         next.add_conditioned_noise(sigma, &self.process_noise(dt), &c_next)?;
         Some((state, next))
@@ -584,10 +660,13 @@ mod tests {
         assert_eq!(got, got.transpose());
     }
 
-    /// `S J_p Phi T` from `C'` (no projection rows) equals the product with the projection's
-    /// full Jacobian, over one 4 ms step of a swing with an off-centre attachment and spin.
+    /// The reduced step map `I + h A_r + (h A_r)^2 / 2` equals central differences of one
+    /// 4 ms step (RK4 and the projection) in tangent coordinates, and the previous
+    /// formulation (`S J_p Phi T`, the 12 x 12 second-order step Jacobian times the
+    /// projection's), both to their truncation error, over a swing with an off-centre
+    /// attachment and spin.
     #[test]
-    fn reduction_through_the_constraint_equals_the_projection_jacobian() {
+    fn reduced_step_map_equals_central_differences_of_the_step() {
         use crate::body::BodyModel;
         use crate::environment::{Environment, Tether};
         use nalgebra::{UnitQuaternion, Vector3};
@@ -596,8 +675,8 @@ mod tests {
             3.0,
             Vector3::new(0.08, -0.05, 0.21),
         );
-        let Ok(d) = Dynamics::new(&BodyModel::default(), &Environment::Tether(tether), 0.004)
-        else {
+        let h = 0.004;
+        let Ok(d) = Dynamics::new(&BodyModel::default(), &Environment::Tether(tether), h) else {
             panic!("invalid model");
         };
         let orientation = UnitQuaternion::from_euler_angles(0.3, -0.25, 0.8);
@@ -608,28 +687,55 @@ mod tests {
             linear_velocity: Vector3::new(0.3, 1.5, -0.4),
             angular_velocity: Vector3::new(0.4, -0.3, 2.2),
         });
-        let (Some(c), (raw, phi)) = (
+        let raw = d.rk4(&start, h);
+        let end = d.project(&raw);
+        let mid = midpoint(&start, &raw);
+        let (Some(c), Some(c_end), Some((acc, alpha))) = (
             d.constraint_jacobian(&start),
-            d.smooth_step_with_jacobian(&start, 0.004),
+            d.constraint_jacobian(&end),
+            d.tether_rate_blocks(&mid),
         ) else {
             panic!("no constraint");
         };
-        let Some(basis) = TangentBasis::new(&c, TangentBasis::axis_of(&c)) else {
+        let (Some(basis), Some(next)) = (
+            TangentBasis::new(&c, TangentBasis::axis_of(&c)),
+            TangentBasis::new(&c_end, TangentBasis::axis_of(&c)),
+        ) else {
             panic!("no basis");
         };
-        let next = d.project(&raw);
-        let Some(c_next) = d.constraint_jacobian(&next) else {
-            panic!("no constraint");
+        let got = reduced_step_map(
+            &basis.rate_rows(&next, &acc, &alpha),
+            &mid.angular_velocity.cross_matrix(),
+            h,
+        );
+        let eps = 1e-6;
+        let kept_error = |delta: &[f64; NT]| -> [f64; NT] {
+            let x = d.project(&d.rk4(&start.retract(&basis.tangent(delta)), h));
+            let dx = x.difference(&end);
+            basis.kept.map(|i| dx[i])
         };
-        let full = basis.reduce(&(d.projection_jacobian(&raw) * phi), None);
-        let got = basis.reduce(&phi, Some(&c_next));
-        // The raw state's drift off the constraint enters as O(drift): 3e-11 here.
-        let err = (got - full).abs().max();
-        assert!(err < 1e-9 * full.abs().max(), "deviation {err:e}");
-        // Without the correction: off by the step Jacobian's truncation residue normal to
-        // the constraint (1.4e-7 here), which the projection removes.
-        let plain = basis.reduce(&phi, None);
-        let skipped = (plain - full).abs().max();
-        assert!(skipped > 1e-8 * full.abs().max(), "without: {skipped:e}");
+        let mut numeric = Tangent::zeros();
+        for j in 0..NT {
+            let (mut plus, mut minus) = ([0.0; NT], [0.0; NT]);
+            plus[j] = eps;
+            minus[j] = -eps;
+            let (a, b) = (kept_error(&plus), kept_error(&minus));
+            for i in 0..NT {
+                numeric[(i, j)] = (a[i] - b[i]) / (2.0 * eps);
+            }
+        }
+        let scale = numeric.abs().max();
+        let err = (got - numeric).abs().max();
+        let (raw_12, phi) = d.smooth_step_with_jacobian(&start, h);
+        let previous = basis.reduce(&(d.projection_jacobian(&raw_12) * phi));
+        let previous_err = (previous - numeric).abs().max();
+        let gap = (got - previous).abs().max();
+        // Measured: 4.1e-6 (the previous formulation 4.0e-6, in the same entry: the
+        // second-order truncation), the two 1.9e-7 apart.
+        assert!(err < 1e-5 * scale, "against central differences: {err:e}");
+        assert!(err < 1.1 * previous_err, "{err:e} vs {previous_err:e}");
+        assert!(gap < 1e-6 * scale, "against S J_p Phi T: {gap:e}");
+        // Not the identity: the step moves the tangent coordinates.
+        assert!((got - Tangent::identity()).abs().max() > 1e-3);
     }
 }
