@@ -147,12 +147,25 @@ pub(crate) fn congruence_dense_into<const N: usize>(
         symmetrise(out);
         return;
     }
-    // h = p f^T (= (f p)^T, p symmetric) by column updates: column j of h is the sum of
-    // the columns of p weighted by row j of f. Then f h = f p f^T on the lower triangle, two
-    // columns at a time ([`lower_pair`]), mirrored: exactly symmetric.
     let f_rows: [[f64; N]; N] = std::array::from_fn(|j| std::array::from_fn(|k| f[(j, k)]));
+    congruence_lower_into(&f_rows, f, p, out);
+    mirror_lower(out);
+}
+
+/// The lower triangle (diagonal included) of `f p f^T` into `out` (`N >= 10`, `p`
+/// symmetric; the entries above the diagonal are not written), given `f` also by rows.
+///
+/// `h = p f^T` (= `(f p)^T`) by column updates: column j of h is the sum of the columns of
+/// p weighted by row j of f. Then `f h` on the lower triangle, two columns at a time
+/// ([`lower_pair`]).
+pub(crate) fn congruence_lower_into<const N: usize>(
+    f_rows: &[[f64; N]; N],
+    f: &Square<N>,
+    p: &Square<N>,
+    out: &mut Square<N>,
+) {
     let mut h = Square::<N>::zeros();
-    for (h_col, f_row) in h.as_mut_slice().chunks_exact_mut(N).zip(&f_rows) {
+    for (h_col, f_row) in h.as_mut_slice().chunks_exact_mut(N).zip(f_rows) {
         let mut acc = [0.0; N];
         for (p_col, &s) in p.as_slice().chunks_exact(N).zip(f_row) {
             axpy(&mut acc, p_col, s);
@@ -170,9 +183,13 @@ pub(crate) fn congruence_dense_into<const N: usize>(
             out[(i, j)] = (0..N).map(|k| f[(i, k)] * h[(k, j)]).sum();
         }
     }
+}
+
+/// Copies the lower triangle of `a` onto the upper one (exactly symmetric).
+pub(crate) fn mirror_lower<const N: usize>(a: &mut Square<N>) {
     for j in 0..N {
         for i in (j + 1)..N {
-            out[(j, i)] = out[(i, j)];
+            a[(j, i)] = a[(i, j)];
         }
     }
 }

@@ -48,7 +48,7 @@ use super::{pose_residual, Estimate};
 use crate::dynamics::{midpoint, Blocks, Dynamics, SHORT_STEP};
 use crate::error::{EstimationError, Result};
 use crate::measurement::ValidPose;
-use crate::sparse::{congruence_dense_into, Square};
+use crate::sparse::{congruence_lower_into, mirror_lower, Square};
 use crate::state::{block, Covariance, ErrorVector, RigidBodyState};
 
 /// Dimension of the constraint's tangent space.
@@ -200,7 +200,8 @@ impl TangentBasis {
         dx
     }
 
-    /// Adds `S Q_c S^T` to `sigma`: the process noise conditioned on `C dx = 0` (`c` at the
+    /// Adds `S Q_c S^T` to the lower triangle of `sigma` (the upper one is not read) and
+    /// mirrors it: the process noise conditioned on `C dx = 0` (`c` at the
     /// predicted state), on the kept coordinates; `None` (and `sigma` unchanged) if
     /// `C Q C^T` is singular. `Q` is given by its
     /// diagonal `q.diagonal` and the entries `q.coupling[a] = Q[a, partner(a)]` with
@@ -209,8 +210,8 @@ impl TangentBasis {
     /// `(dp_k, dv_k)` is a pair of partners, so every kept coordinate's partner is kept.
     ///
     /// `Q_c = Q - U G^-1 U^T` with `U = Q C^T`, `G = C Q C^T` (2 x 2): the rank-2 term by
-    /// column updates of the kept rows of `U`, then the lower triangle mirrored (the sum
-    /// stays exactly symmetric for a symmetric `sigma`). The kept coordinates are sorted
+    /// column updates of the kept rows of `U` on the lower triangle, then mirrored (exactly
+    /// symmetric). The kept coordinates are sorted
     /// `(p, theta, v, omega)` with the same axes, so the partner of slot `i` is `i +- 5`.
     pub(super) fn add_conditioned_noise(
         &self,
@@ -239,27 +240,34 @@ impl TangentBasis {
             0.5 * (g_inv[(0, 1)] + g_inv[(1, 0)]),
             g_inv[(1, 1)],
         );
-        let u: [[f64; NT]; 2] = std::array::from_fn(|r| self.kept.map(|k| qc[k][r]));
+        let u: [[f64; NT]; 2] = match self.axis {
+            0 => kept_rows::<0>(&qc),
+            1 => kept_rows::<1>(&qc),
+            _ => kept_rows::<2>(&qc),
+        };
         let v: [[f64; NT]; 2] = [
             std::array::from_fn(|i| g00 * u[0][i] + g01 * u[1][i]),
             std::array::from_fn(|i| g01 * u[0][i] + g11 * u[1][i]),
         ];
+        // On and below the diagonal, then mirrored.
         for (j, col) in sigma.as_mut_slice().chunks_exact_mut(NT).enumerate() {
             let (v0, v1) = (v[0][j], v[1][j]);
-            for ((x, a), b) in col.iter_mut().zip(&u[0]).zip(&u[1]) {
+            let (Some(lower), Some(u0), Some(u1)) =
+                (col.get_mut(j..), u[0].get(j..), u[1].get(j..))
+            else {
+                continue;
+            };
+            for ((x, a), b) in lower.iter_mut().zip(u0).zip(u1) {
                 *x -= a * v0 + b * v1;
             }
         }
         for (i, &ci) in self.kept.iter().enumerate() {
             sigma[(i, i)] += q.diagonal[ci];
-            let j = if i < 5 { i + 5 } else { i - 5 };
-            sigma[(i, j)] += q.coupling[ci];
-        }
-        for j in 0..NT {
-            for i in (j + 1)..NT {
-                sigma[(j, i)] = sigma[(i, j)];
+            if i >= 5 {
+                sigma[(i, i - 5)] += q.coupling[ci];
             }
         }
+        mirror_lower(sigma);
         Some(())
     }
 
@@ -353,22 +361,39 @@ fn rate_rows_on<const K: usize>(
     acc: &Blocks,
     alpha: &Blocks,
 ) -> [[f64; NT]; 5] {
-    let kept = KEPT.get(K).copied().unwrap_or(KEPT[2]);
     let axes = KEPT_AXES.get(K).copied().unwrap_or([0, 1]);
-    let row_of = |blocks: &Blocks, i: usize| -> [f64; NT] {
-        // Row i of A over the 12 error coordinates, then A[i, kept] + A[i, dp_K] m_0 +
-        // A[i, dv_K] m_1.
-        let full: [f64; 12] = std::array::from_fn(|c| blocks[c / 3][(i, c % 3)]);
-        let (at_p, at_v) = (full[K], full[6 + K]);
-        std::array::from_fn(|j| full[kept[j]] + at_p * m[0][j] + at_v * m[1][j])
-    };
     [
-        row_of(acc, axes[0]),
-        row_of(acc, axes[1]),
-        row_of(alpha, 0),
-        row_of(alpha, 1),
-        row_of(alpha, 2),
+        tangent_row::<K>(m, acc, axes[0]),
+        tangent_row::<K>(m, acc, axes[1]),
+        tangent_row::<K>(m, alpha, 0),
+        tangent_row::<K>(m, alpha, 1),
+        tangent_row::<K>(m, alpha, 2),
     ]
+}
+
+/// Row `i` of `A T` for the rows `blocks` of `A` (3 x 3 blocks over `(p, theta, v,
+/// omega)`): `A[i, kept] + A[i, dp_K] m_0 + A[i, dv_K] m_1`.
+#[inline(always)]
+fn tangent_row<const K: usize>(m: &[[f64; NT]; 2], blocks: &Blocks, i: usize) -> [f64; NT] {
+    let kept = KEPT.get(K).copied().unwrap_or(KEPT[2]);
+    let mut full = [0.0; 12];
+    for (chunk, block) in full.chunks_exact_mut(3).zip(blocks) {
+        for (c, x) in chunk.iter_mut().enumerate() {
+            *x = block[(i, c)];
+        }
+    }
+    let (at_p, at_v) = (full[K], full[6 + K]);
+    let mut out = [0.0; NT];
+    for (((o, &c), m0), m1) in out.iter_mut().zip(&kept).zip(&m[0]).zip(&m[1]) {
+        *o = full[c] + at_p * m0 + at_v * m1;
+    }
+    out
+}
+
+/// The kept rows of the 12 x 2 matrix `a`, transposed (2 x 10), for the eliminated axis `K`.
+fn kept_rows<const K: usize>(a: &[[f64; 2]; 12]) -> [[f64; NT]; 2] {
+    let kept = KEPT.get(K).copied().unwrap_or(KEPT[2]);
+    std::array::from_fn(|r| kept.map(|k| a[k][r]))
 }
 
 /// [`TangentBasis::gather`] for the eliminated axis `K`.
@@ -400,7 +425,7 @@ fn reduce_on<const K: usize>(eliminated: &[[f64; NT]; 2], m: &Covariance) -> Tan
 
 /// The step map on the tangent coordinates, `F_r = I + h A_r + (h A_r)^2 / 2`, from the
 /// dynamic rows `b` of `A_r` ([`TangentBasis::rate_rows`]) and `W = [omega]x` at the
-/// midpoint.
+/// midpoint, by rows and as a matrix.
 ///
 /// In the kept order `(p_a, p_b, theta, v_a, v_b, omega)` the kinematic rows of `A_r` are
 /// fixed: `d(dp_a)/dt = dv_a` (the kept position rows of `A T` are the kept velocity rows
@@ -409,7 +434,11 @@ fn reduce_on<const K: usize>(eliminated: &[[f64; NT]; 2], m: &Covariance) -> Tan
 /// `[0, W^2, 0, 0, W] + b[2..5]` and `b A_r` with
 /// `(b A_r)[r, c] = sum_l b[r, 5 + l] b[l, c] + [c in theta] (b[r, theta] W)[c]
 /// + [c >= 5] b[r, c - 5]`: 5 x 5 x 10 multiply-adds instead of a 12 x 12 product.
-fn reduced_step_map(b: &[[f64; NT]; 5], w: &nalgebra::Matrix3<f64>, h: f64) -> Tangent {
+fn reduced_step_map(
+    b: &[[f64; NT]; 5],
+    w: &nalgebra::Matrix3<f64>,
+    h: f64,
+) -> ([[f64; NT]; NT], Tangent) {
     let h2 = 0.5 * h * h;
     let mut rows = [[0.0; NT]; NT];
     // rows = A_r^2, then F_r = I + h A_r + h2 rows.
@@ -460,7 +489,10 @@ fn reduced_step_map(b: &[[f64; NT]; 5], w: &nalgebra::Matrix3<f64>, h: f64) -> T
         }
         phi[2 + i][7 + i] += h;
     }
-    Tangent::from_fn(|i, j| phi[i][j] + if i == j { 1.0 } else { 0.0 })
+    for (i, row) in phi.iter_mut().enumerate() {
+        row[i] += 1.0;
+    }
+    (phi, Tangent::from_fn(|i, j| phi[i][j]))
 }
 
 /// The white-acceleration process noise `Q(dt)` by its non-zero entries.
@@ -516,7 +548,7 @@ impl TetherStep<'_> {
             }
         };
         let (n, h) = self.dynamics.steps(dt);
-        let (state, c_next, next, flow) = if n == 1 && h <= SHORT_STEP {
+        let (state, c_next, next, f_rows, flow) = if n == 1 && h <= SHORT_STEP {
             // One step: the reduced rate matrix at the midpoint, F_r = exp(h A_r) to
             // second order on the tangent coordinates.
             let raw = self.dynamics.rk4(&est.state, h);
@@ -526,15 +558,18 @@ impl TetherStep<'_> {
             let mid = midpoint(&est.state, &raw);
             let (acc, alpha) = self.dynamics.tether_rate_blocks(&mid)?;
             let rows = basis.rate_rows(&next, &acc, &alpha);
-            let flow = reduced_step_map(&rows, &mid.angular_velocity.cross_matrix(), h);
-            (state, c_next, next, flow)
+            let (f_rows, flow) = reduced_step_map(&rows, &mid.angular_velocity.cross_matrix(), h);
+            (state, c_next, next, f_rows, flow)
         } else {
             let (state, f) = self.dynamics.flow_with_jacobian(&est.state, dt);
             let c_next = self.dynamics.constraint_jacobian(&state)?;
             let next = TangentBasis::new(&c_next, basis.axis())?;
-            (state, c_next, next, basis.reduce(&f))
+            let flow = basis.reduce(&f);
+            let f_rows = std::array::from_fn(|i| std::array::from_fn(|j| flow[(i, j)]));
+            (state, c_next, next, f_rows, flow)
         };
-        congruence_dense_into(&flow, &basis.gather(&est.covariance), sigma);
+        // The lower triangle; the noise below completes and mirrors it.
+        congruence_lower_into(&f_rows, &flow, &basis.gather(&est.covariance), sigma);
         next.add_conditioned_noise(sigma, &self.process_noise(dt), &c_next)?;
         Some((state, next))
     }
@@ -703,11 +738,12 @@ mod tests {
         ) else {
             panic!("no basis");
         };
-        let got = reduced_step_map(
+        let (rows, got) = reduced_step_map(
             &basis.rate_rows(&next, &acc, &alpha),
             &mid.angular_velocity.cross_matrix(),
             h,
         );
+        assert_eq!(Tangent::from_fn(|i, j| rows[i][j]), got);
         let eps = 1e-6;
         let kept_error = |delta: &[f64; NT]| -> [f64; NT] {
             let x = d.project(&d.rk4(&start.retract(&basis.tangent(delta)), h));
