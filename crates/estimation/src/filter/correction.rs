@@ -7,8 +7,6 @@
 //! of the Kalman update (exactly symmetric, no inverse). Because `H` selects the first `M`
 //! error coordinates, `H P` is a copy and every product works on `N`-vectors.
 //!
-//! [`Innovation::from_rows`] takes a general `H P` and `H P H^T` instead (the tether's
-//! 10-dimensional tangent coordinates, where one measured coordinate is a combination).
 //!
 //! The full filter uses `N = 12, M = 6` (position and attitude measured). When the
 //! covariance has no correlation between translation `(p, v)` and rotation

@@ -27,7 +27,8 @@
 //!   differences of the step, 2e-7 apart; `tests` below). Of `A_r`, only the two kept
 //!   velocity rows and the three angular-velocity rows are dynamic; the kinematic rows
 //!   are unit rows and `[omega]x` (see [`reduced_step_map`]).
-//! * Pose update on `Sigma` with `H_r = H T` (five unit rows and the row of `dp_k`).
+//! * Pose update on `Sigma` with `H_r = H T` (five unit rows and the row of `dp_k`), by
+//!   six sequential scalar updates (the measurement noise is diagonal).
 //! * The corrected state is projected onto the constraint and `Sigma` carried over: the
 //!   kept coordinates unchanged, the eliminated ones re-derived from the constraint at the
 //!   new state (`P <- Pi P Pi^T`, `Pi = I - E (C E)^-1 C` with `E` selecting `dp_k, dv_k`:
@@ -42,7 +43,6 @@
 
 use nalgebra::SMatrix;
 
-use super::correction::Innovation;
 use super::settings::EkfSettings;
 use super::{pose_residual, Estimate};
 use crate::dynamics::{midpoint, Blocks, Dynamics, SHORT_STEP};
@@ -271,42 +271,149 @@ impl TangentBasis {
         Some(())
     }
 
-    /// The pose innovation on `sigma`: `H_r = H T`, whose rows are unit rows of the kept
-    /// position and attitude coordinates and, for the eliminated position axis, the row of
-    /// `T` giving `dp_axis`.
-    pub(super) fn pose_innovation(
+    /// The gated pose update of `sigma` in place, by six sequential scalar updates on the
+    /// tangent coordinates (the measurement noise is diagonal, so they equal the joint
+    /// update): `H_r = H T` has five unit rows (the kept position axes and the attitude)
+    /// and, for the eliminated position axis, the row `m_0` of `T` giving `dp_axis`. Each
+    /// scalar update with row `h`, variance `v` and residual `e = r_a - h delta` is
+    /// `s = h Sigma h^T + v`, `delta += Sigma h^T e / s`, `Sigma -= (Sigma h^T)(Sigma h^T)^T / s`
+    /// (on the lower triangle, mirrored at the end: exactly symmetric); the squared
+    /// Mahalanobis distance of the pose is the sum of `e^2 / s`. No square roots, and
+    /// `Sigma h^T` is a column of `Sigma` for the unit rows.
+    ///
+    /// Returns whether the pose passed the gate `gate` (`sigma` is changed only then), its
+    /// squared distance and the correction `delta`; `None` (and `sigma` unchanged) when an
+    /// innovation variance is not positive or the distance is not finite.
+    pub(super) fn pose_update(
         &self,
-        sigma: &Tangent,
+        sigma: &mut Tangent,
         r: &[f64; 6],
         variances: &[f64; 6],
-    ) -> Option<Innovation<NT, 6>> {
-        // Measured coordinate a (0..6) is kept coordinate `a` below the axis, `a - 1` above.
-        let unit = |a: usize| (a != self.axis).then(|| if a < self.axis { a } else { a - 1 });
-        let m0 = &self.eliminated[0];
-        let mut hp = [[0.0; NT]; 6];
-        for (a, row) in hp.iter_mut().enumerate() {
-            match unit(a) {
-                Some(i) => row.copy_from_slice(sigma.column(i).as_slice()),
-                None => {
-                    for (j, &m) in m0.iter().enumerate() {
-                        for (acc, s) in row.iter_mut().zip(sigma.column(j).iter()) {
-                            *acc += s * m;
-                        }
-                    }
+        gate: f64,
+    ) -> Option<(bool, f64, [f64; NT])> {
+        let mut work = [[0.0; NT]; NT];
+        for (w, col) in work.iter_mut().zip(sigma.as_slice().chunks_exact(NT)) {
+            w.copy_from_slice(col);
+        }
+        let (d2, delta) = match self.axis {
+            0 => sequential_pose_update::<0>(&self.eliminated[0], &mut work, r, variances)?,
+            1 => sequential_pose_update::<1>(&self.eliminated[0], &mut work, r, variances)?,
+            _ => sequential_pose_update::<2>(&self.eliminated[0], &mut work, r, variances)?,
+        };
+        if d2 > gate {
+            return Some((false, d2, delta));
+        }
+        for (j, (col, w)) in sigma
+            .as_mut_slice()
+            .chunks_exact_mut(NT)
+            .zip(&work)
+            .enumerate()
+        {
+            if let (Some(dst), Some(src)) = (col.get_mut(j..), w.get(j..)) {
+                dst.copy_from_slice(src);
+            }
+        }
+        mirror_lower(sigma);
+        Some((true, d2, delta))
+    }
+}
+
+/// [`TangentBasis::pose_update`] for the eliminated axis `K` on the columns `work` of the
+/// symmetric covariance (on return only the lower triangle, `work[j][i]` for `i >= j`, is
+/// the update's). The eliminated row first, while `work` is still the full symmetric
+/// matrix (its `Sigma m_0` reads whole columns); then the unit rows, whose columns are
+/// read from the lower triangle.
+fn sequential_pose_update<const K: usize>(
+    m0: &[f64; NT],
+    work: &mut [[f64; NT]; NT],
+    r: &[f64; 6],
+    variances: &[f64; 6],
+) -> Option<(f64, [f64; NT])> {
+    let mut delta = [0.0; NT];
+    let mut d2 = 0.0;
+    // The eliminated position axis: Sigma m_0 from the full columns.
+    let mut ph = [0.0; NT];
+    for (col, &m) in work.iter().zip(m0) {
+        for (acc, x) in ph.iter_mut().zip(col) {
+            *acc += x * m;
+        }
+    }
+    let scalar = |a: usize, ph: &[f64; NT]| Scalar {
+        s: ph_dot(ph, a, K, m0) + variances[a],
+        r: r[a],
+    };
+    if !scalar(K, &ph).fuse(work, &ph, 0.0, &mut delta, &mut d2) {
+        return None;
+    }
+    // The unit rows: measured coordinate a is kept slot a below K, a - 1 above (the
+    // attitude, 3..6, at slots 2..5).
+    for a in (0..6).filter(|&a| a != K) {
+        let slot = if a < K { a } else { a - 1 };
+        let ph: [f64; NT] = std::array::from_fn(|k| {
+            if k >= slot {
+                work[slot][k]
+            } else {
+                work[k][slot]
+            }
+        });
+        let hx = delta[slot];
+        if !scalar(a, &ph).fuse(work, &ph, hx, &mut delta, &mut d2) {
+            return None;
+        }
+    }
+    d2.is_finite().then_some((d2, delta))
+}
+
+/// One scalar measurement: its innovation variance `h Sigma h^T + v` and its residual.
+struct Scalar {
+    s: f64,
+    r: f64,
+}
+
+impl Scalar {
+    /// Fuses the measurement whose `Sigma h^T` is `ph` and whose prediction from the
+    /// correction so far is `hx` into the lower triangle of `work`, `delta` and `d2`;
+    /// `false` (nothing changed) when the variance is not positive.
+    #[inline(always)]
+    fn fuse(
+        &self,
+        work: &mut [[f64; NT]; NT],
+        ph: &[f64; NT],
+        hx: f64,
+        delta: &mut [f64; NT],
+        d2: &mut f64,
+    ) -> bool {
+        if !(self.s > 0.0 && self.s.is_finite()) {
+            return false;
+        }
+        let inv = 1.0 / self.s;
+        let e = self.r - hx;
+        *d2 += e * e * inv;
+        let gain = e * inv;
+        for (x, p) in delta.iter_mut().zip(ph) {
+            *x += p * gain;
+        }
+        for (j, w) in work.iter_mut().enumerate() {
+            let c = ph[j] * inv;
+            if let (Some(lower), Some(p)) = (w.get_mut(j..), ph.get(j..)) {
+                for (x, y) in lower.iter_mut().zip(p) {
+                    *x -= y * c;
                 }
             }
         }
-        let mut s = [[0.0; 6]; 6];
-        for (a, s_row) in s.iter_mut().enumerate() {
-            for (b, x) in s_row.iter_mut().enumerate().take(a + 1) {
-                *x = match unit(b) {
-                    Some(i) => hp[a][i],
-                    None => hp[a].iter().zip(m0).map(|(h, m)| h * m).sum(),
-                };
-            }
-        }
-        Innovation::from_rows(hp, s, r, variances)
+        true
     }
+}
+
+/// `h Sigma h^T` for the measured coordinate `a` given `ph = Sigma h^T`: the entry of its
+/// kept slot, or `m_0 . ph` for the eliminated position axis `k`.
+#[inline(always)]
+fn ph_dot(ph: &[f64; NT], a: usize, k: usize, m0: &[f64; NT]) -> f64 {
+    if a == k {
+        return ph.iter().zip(m0).map(|(x, m)| x * m).sum();
+    }
+    let slot = if a < k { a } else { a - 1 };
+    ph.get(slot).copied().unwrap_or(0.0)
 }
 
 /// [`TangentBasis::expand_into`] for the eliminated axis `K` (a compile-time constant, so
@@ -611,16 +718,15 @@ impl TetherStep<'_> {
             .predict(est, pose.t, &mut sigma)
             .ok_or_else(|| failure("tether tangent space"))?;
         let (r, variances) = pose_residual(self.settings, &predicted, pose);
-        let innovation = basis
-            .pose_innovation(&sigma, &r, &variances)
-            .ok_or_else(|| failure("innovation covariance factorisation"))?;
-        if innovation.d2 > self.settings.gate_threshold {
+        let (accepted, d2, delta) = basis
+            .pose_update(&mut sigma, &r, &variances, self.settings.gate_threshold)
+            .ok_or_else(|| failure("innovation variance"))?;
+        if !accepted {
             est.t = pose.t;
             est.state = predicted;
             basis.expand_into(&sigma, &mut est.covariance);
-            return Ok((false, innovation.d2, basis));
+            return Ok((false, d2, basis));
         }
-        let delta = innovation.apply(&mut sigma);
         let corrected = predicted.retract(&basis.tangent(&delta));
         let state = self.dynamics.project(&corrected);
         let next = self
@@ -634,7 +740,7 @@ impl TetherStep<'_> {
         est.t = pose.t;
         est.state = state;
         next.expand_into(&sigma, &mut est.covariance);
-        Ok((true, innovation.d2, next))
+        Ok((true, d2, next))
     }
 }
 
@@ -693,6 +799,68 @@ mod tests {
         };
         assert!((got - basis.gather(&dense)).abs().max() < 1e-15);
         assert_eq!(got, got.transpose());
+    }
+
+    /// The sequential scalar pose update equals the joint Kalman update with `H_r = H T`
+    /// (distance, correction, covariance), for each eliminated axis; a gated pose leaves
+    /// `sigma` unchanged.
+    #[test]
+    fn sequential_pose_update_equals_the_joint_update() {
+        let a = Tangent::from_fn(|i, j| ((i * 5 + j * 11) % 7) as f64 * 0.1 - 0.3);
+        let sigma = a * a.transpose() * 1e-4 + Tangent::identity() * 1e-6;
+        let r = [1e-3, -2e-3, 5e-4, 3e-3, -1e-3, 2e-3];
+        let variances = [1e-6, 1e-6, 1e-6, 7.6e-5, 7.6e-5, 7.6e-5];
+        for axis in 0..3 {
+            let c = ConstraintJacobian::from_fn(|i, j| {
+                ((i * 7 + j * 3) % 5) as f64 * 0.1 - 0.2
+                    + if j == axis || (i == 1 && j == 6 + axis) {
+                        0.9
+                    } else {
+                        0.0
+                    }
+            });
+            let Some(basis) = TangentBasis::new(&c, axis) else {
+                panic!("no basis");
+            };
+            // H_r: the position and attitude rows of T.
+            let mut h = SMatrix::<f64, 6, NT>::zeros();
+            for k in 0..NT {
+                let mut delta = [0.0; NT];
+                delta[k] = 1.0;
+                let dx = basis.tangent(&delta);
+                for m in 0..6 {
+                    h[(m, k)] = dx[m];
+                }
+            }
+            let rm = SMatrix::<f64, 6, 6>::from_diagonal(&nalgebra::SVector::from(variances));
+            let s_inv = (h * sigma * h.transpose() + rm)
+                .try_inverse()
+                .unwrap_or_else(SMatrix::zeros);
+            let gain = sigma * h.transpose() * s_inv;
+            let rv = nalgebra::SVector::<f64, 6>::from(r);
+            let d2 = (rv.transpose() * s_inv * rv)[(0, 0)];
+            let expected = sigma - gain * h * sigma;
+            let mut got = sigma;
+            let Some((accepted, got_d2, delta)) = basis.pose_update(&mut got, &r, &variances, 1e9)
+            else {
+                panic!("update failed");
+            };
+            assert!(accepted);
+            assert!((got_d2 - d2).abs() < 1e-9 * d2, "{got_d2} vs {d2}");
+            let dx = gain * rv;
+            for k in 0..NT {
+                assert!((delta[k] - dx[k]).abs() < 1e-9 * dx.abs().max());
+            }
+            assert!((got - expected).abs().max() < 1e-9 * sigma.abs().max());
+            assert_eq!(got, got.transpose());
+            let mut gated = sigma;
+            let Some((accepted, _, _)) = basis.pose_update(&mut gated, &r, &variances, 0.5 * d2)
+            else {
+                panic!("update failed");
+            };
+            assert!(!accepted);
+            assert_eq!(gated, sigma);
+        }
     }
 
     /// The reduced step map `I + h A_r + (h A_r)^2 / 2` equals central differences of one
