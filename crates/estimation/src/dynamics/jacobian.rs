@@ -488,7 +488,9 @@ impl Dynamics {
     /// not interact, with the Jacobian in split form: the same steps, states and
     /// `exp(h A(x_mid))` per step, formed on the two 6 x 6 halves. `None` for the tether,
     /// for steps longer than the short-step limit and when a step of the conveyor starts in
-    /// contact (those couple the halves); use the full form then.
+    /// contact (those couple the halves); use the full form then. Inlined into its caller,
+    /// so that the two 6 x 6 blocks are not moved through the return value.
+    #[inline(always)]
     pub(crate) fn flow_with_split_jacobian(
         &self,
         s: &RigidBodyState,

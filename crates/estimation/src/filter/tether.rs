@@ -178,9 +178,12 @@ impl TangentBasis {
     /// Row `i` of `A T` is `A[i, kept] + A[i, dp_k] m_0 + A[i, dv_k] m_1` (`m`: the
     /// eliminated rows of `T_mid`).
     fn rate_rows(&self, next: &Self, acc: &Blocks, alpha: &Blocks) -> [[f64; NT]; 5] {
-        let m: [[f64; NT]; 2] = std::array::from_fn(|r| {
-            std::array::from_fn(|j| 0.5 * (self.eliminated[r][j] + next.eliminated[r][j]))
-        });
+        let mut m = [[0.0; NT]; 2];
+        for ((m_r, a), b) in m.iter_mut().zip(&self.eliminated).zip(&next.eliminated) {
+            for ((x, a), b) in m_r.iter_mut().zip(a).zip(b) {
+                *x = 0.5 * (a + b);
+            }
+        }
         match self.axis {
             0 => rate_rows_on::<0>(&m, acc, alpha),
             1 => rate_rows_on::<1>(&m, acc, alpha),
@@ -245,10 +248,11 @@ impl TangentBasis {
             1 => kept_rows::<1>(&qc),
             _ => kept_rows::<2>(&qc),
         };
-        let v: [[f64; NT]; 2] = [
-            std::array::from_fn(|i| g00 * u[0][i] + g01 * u[1][i]),
-            std::array::from_fn(|i| g01 * u[0][i] + g11 * u[1][i]),
-        ];
+        let mut v = [[0.0; NT]; 2];
+        for (i, (a, b)) in u[0].iter().zip(&u[1]).enumerate() {
+            v[0][i] = g00 * a + g01 * b;
+            v[1][i] = g01 * a + g11 * b;
+        }
         // On and below the diagonal, then mirrored.
         for (j, col) in sigma.as_mut_slice().chunks_exact_mut(NT).enumerate() {
             let (v0, v1) = (v[0][j], v[1][j]);
@@ -500,7 +504,12 @@ fn tangent_row<const K: usize>(m: &[[f64; NT]; 2], blocks: &Blocks, i: usize) ->
 /// The kept rows of the 12 x 2 matrix `a`, transposed (2 x 10), for the eliminated axis `K`.
 fn kept_rows<const K: usize>(a: &[[f64; 2]; 12]) -> [[f64; NT]; 2] {
     let kept = KEPT.get(K).copied().unwrap_or(KEPT[2]);
-    std::array::from_fn(|r| kept.map(|k| a[k][r]))
+    let mut out = [[0.0; NT]; 2];
+    for (j, &k) in kept.iter().enumerate() {
+        out[0][j] = a[k][0];
+        out[1][j] = a[k][1];
+    }
+    out
 }
 
 /// [`TangentBasis::gather`] for the eliminated axis `K`.
