@@ -617,7 +617,8 @@ mod tests {
 
     /// One EKF update written the straightforward way: dense 12 x 12 products throughout,
     /// `F = I + hA + (hA)^2 / 2` at the step's midpoint (the tether: the same on its
-    /// tangent coordinates, [`tangent_step_jacobian`]), `P = F P F^T + Q`, the textbook gain `K = P H^T S^-1` and the Joseph form.
+    /// tangent coordinates, [`tangent_step_jacobian`]), `P = F P F^T + Q`, the textbook
+    /// gain `K = P H^T S^-1` and the Joseph form.
     /// The tether: the prediction conditioned on the constraint `C(x) dx = 0` (a noiseless
     /// measurement, `P - P C^T (C P C^T)^-1 C P`), and after the pose update the state
     /// projected and the covariance carried to the tangent space there (below).
