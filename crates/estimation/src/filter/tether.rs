@@ -18,12 +18,17 @@
 //!   constraint; it is conditioned on `C(x') dx = 0`:
 //!   `Q_c = Q - Q C^T (C Q C^T)^-1 C Q`, which together equals conditioning
 //!   `F P F^T + Q` on the constraint.
-//!   One integration step (the 250 Hz case) forms `F_r = S J_p Phi T` directly from the
-//!   step's `Phi = I + hA + (hA)^2 / 2` and the constraint Jacobian `C'` at the projected
-//!   state: on the constraint the projection's Jacobian is `J_p = I - N C'` (`N`: the
-//!   tether direction in the position and velocity rows), so
-//!   `S J_p Phi T = S Phi T - (S N) (C' Phi T)`, two dot products per column.
-//! * Pose update on `Sigma` with `H_r = H T` (five unit rows and the row of `dp_k`).
+//!   One integration step (the 250 Hz case) does not form a 12 x 12 Jacobian at all: the
+//!   flow keeps the constraint, so it maps tangent spaces into tangent spaces and the
+//!   tangent coordinates obey `d delta / dt = A_r delta` with `A_r = S A T` (`S` is a
+//!   fixed selection). `F_r = I + h A_r + (h A_r)^2 / 2` with `A_r` at the step's
+//!   midpoint (`T` there: the mean of the bases at both ends), the same second order as
+//!   the 12 x 12 `S J_p (I + hA + (hA)^2 / 2) T` it replaces (both 4e-6 from central
+//!   differences of the step, 2e-7 apart; `tests` below). Of `A_r`, only the two kept
+//!   velocity rows and the three angular-velocity rows are dynamic; the kinematic rows
+//!   are unit rows and `[omega]x` (see [`reduced_step_map`]).
+//! * Pose update on `Sigma` with `H_r = H T` (five unit rows and the row of `dp_k`), by
+//!   six sequential scalar updates (the measurement noise is diagonal).
 //! * The corrected state is projected onto the constraint and `Sigma` carried over: the
 //!   kept coordinates unchanged, the eliminated ones re-derived from the constraint at the
 //!   new state (`P <- Pi P Pi^T`, `Pi = I - E (C E)^-1 C` with `E` selecting `dp_k, dv_k`:
@@ -38,13 +43,12 @@
 
 use nalgebra::SMatrix;
 
-use super::correction::Innovation;
 use super::settings::EkfSettings;
 use super::{pose_residual, Estimate};
-use crate::dynamics::{Dynamics, SHORT_STEP};
+use crate::dynamics::{midpoint, Blocks, Dynamics, SHORT_STEP};
 use crate::error::{EstimationError, Result};
 use crate::measurement::ValidPose;
-use crate::sparse::{congruence_dense_into, Square};
+use crate::sparse::{congruence_lower_into, mirror_lower, Square};
 use crate::state::{block, Covariance, ErrorVector, RigidBodyState};
 
 /// Dimension of the constraint's tangent space.
@@ -154,29 +158,36 @@ impl TangentBasis {
         }
     }
 
-    /// `S J_p M T` for a 12 x 12 map `m` (a flow Jacobian) from this tangent space into the
-    /// error space at a state whose basis eliminates the same axis. `c`: the constraint
-    /// Jacobian `C'` at the projected state, standing for the tether projection's Jacobian
-    /// `J_p = I - N C'` (`None`: `m` already includes it, `J_p = I`).
-    ///
-    /// Why `J_p = I - N C'`: the projection moves the COM along the tether direction `n`
-    /// and removes the attachment point's velocity along `n`, so with `N = [n in the
-    /// position rows, n in the velocity rows]` (12 x 2, `C' N = I` because
-    /// `g . n = 0`) its Jacobian at a state on the constraint is exactly `I - N C'`. The
-    /// raw RK4 state is off the constraint only by the step's integration drift `e` (the
-    /// exact flow keeps the constraint), which enters `J_p` as `O(e)`: the length error
-    /// `beta = (L - |d|) / |d|` and the rate `n . da/dt` (together 3e-11 relative to the
-    /// product over a 4 ms step, `tests` below). So `S J_p M T = S M T - (S N) (C' M T)`:
-    /// two dot products per column instead of the projection's 3 x 12 position and
-    /// velocity rows.
-    ///
-    /// Column by column: `g = (M T)[:, b]` is three columns of `m`; the kept rows are
-    /// gathered and the kept position and velocity rows corrected by `n_i (C' g)`.
-    pub(super) fn reduce(&self, m: &Covariance, c: Option<&ConstraintJacobian>) -> Tangent {
+    /// `S M T` for a 12 x 12 map `m` (a flow Jacobian including the projection's) from
+    /// this tangent space into the error space at a state whose basis eliminates the same
+    /// axis. Column by column: `(M T)[:, b]` is three columns of `m`, its kept rows
+    /// gathered.
+    pub(super) fn reduce(&self, m: &Covariance) -> Tangent {
         match self.axis {
-            0 => reduce_on::<0>(&self.eliminated, m, c),
-            1 => reduce_on::<1>(&self.eliminated, m, c),
-            _ => reduce_on::<2>(&self.eliminated, m, c),
+            0 => reduce_on::<0>(&self.eliminated, m),
+            1 => reduce_on::<1>(&self.eliminated, m),
+            _ => reduce_on::<2>(&self.eliminated, m),
+        }
+    }
+
+    /// The rows of the reduced rate matrix `A_r = S A T_mid` that are not fixed by the
+    /// kinematics: the kept velocity axes (two rows of `d acc / dx`) and the three rows of
+    /// `d alpha / dx`, each over the ten tangent coordinates. `T_mid` is the basis halfway
+    /// along the step, the mean of this one and `next`'s (both eliminate the same axis;
+    /// the basis is smooth in the state, so the mean is the midpoint's to `O(h^2)`).
+    /// Row `i` of `A T` is `A[i, kept] + A[i, dp_k] m_0 + A[i, dv_k] m_1` (`m`: the
+    /// eliminated rows of `T_mid`).
+    fn rate_rows(&self, next: &Self, acc: &Blocks, alpha: &Blocks) -> [[f64; NT]; 5] {
+        let mut m = [[0.0; NT]; 2];
+        for ((m_r, a), b) in m.iter_mut().zip(&self.eliminated).zip(&next.eliminated) {
+            for ((x, a), b) in m_r.iter_mut().zip(a).zip(b) {
+                *x = 0.5 * (a + b);
+            }
+        }
+        match self.axis {
+            0 => rate_rows_on::<0>(&m, acc, alpha),
+            1 => rate_rows_on::<1>(&m, acc, alpha),
+            _ => rate_rows_on::<2>(&m, acc, alpha),
         }
     }
 
@@ -192,7 +203,8 @@ impl TangentBasis {
         dx
     }
 
-    /// Adds `S Q_c S^T` to `sigma`: the process noise conditioned on `C dx = 0` (`c` at the
+    /// Adds `S Q_c S^T` to the lower triangle of `sigma` (the upper one is not read) and
+    /// mirrors it: the process noise conditioned on `C dx = 0` (`c` at the
     /// predicted state), on the kept coordinates; `None` (and `sigma` unchanged) if
     /// `C Q C^T` is singular. `Q` is given by its
     /// diagonal `q.diagonal` and the entries `q.coupling[a] = Q[a, partner(a)]` with
@@ -201,8 +213,8 @@ impl TangentBasis {
     /// `(dp_k, dv_k)` is a pair of partners, so every kept coordinate's partner is kept.
     ///
     /// `Q_c = Q - U G^-1 U^T` with `U = Q C^T`, `G = C Q C^T` (2 x 2): the rank-2 term by
-    /// column updates of the kept rows of `U`, then the lower triangle mirrored (the sum
-    /// stays exactly symmetric for a symmetric `sigma`). The kept coordinates are sorted
+    /// column updates of the kept rows of `U` on the lower triangle, then mirrored (exactly
+    /// symmetric). The kept coordinates are sorted
     /// `(p, theta, v, omega)` with the same axes, so the partner of slot `i` is `i +- 5`.
     pub(super) fn add_conditioned_noise(
         &self,
@@ -231,66 +243,181 @@ impl TangentBasis {
             0.5 * (g_inv[(0, 1)] + g_inv[(1, 0)]),
             g_inv[(1, 1)],
         );
-        let u: [[f64; NT]; 2] = std::array::from_fn(|r| self.kept.map(|k| qc[k][r]));
-        let v: [[f64; NT]; 2] = [
-            std::array::from_fn(|i| g00 * u[0][i] + g01 * u[1][i]),
-            std::array::from_fn(|i| g01 * u[0][i] + g11 * u[1][i]),
-        ];
+        let u: [[f64; NT]; 2] = match self.axis {
+            0 => kept_rows::<0>(&qc),
+            1 => kept_rows::<1>(&qc),
+            _ => kept_rows::<2>(&qc),
+        };
+        let mut v = [[0.0; NT]; 2];
+        for (i, (a, b)) in u[0].iter().zip(&u[1]).enumerate() {
+            v[0][i] = g00 * a + g01 * b;
+            v[1][i] = g01 * a + g11 * b;
+        }
+        // On and below the diagonal, then mirrored.
         for (j, col) in sigma.as_mut_slice().chunks_exact_mut(NT).enumerate() {
             let (v0, v1) = (v[0][j], v[1][j]);
-            for ((x, a), b) in col.iter_mut().zip(&u[0]).zip(&u[1]) {
+            let (Some(lower), Some(u0), Some(u1)) =
+                (col.get_mut(j..), u[0].get(j..), u[1].get(j..))
+            else {
+                continue;
+            };
+            for ((x, a), b) in lower.iter_mut().zip(u0).zip(u1) {
                 *x -= a * v0 + b * v1;
             }
         }
         for (i, &ci) in self.kept.iter().enumerate() {
             sigma[(i, i)] += q.diagonal[ci];
-            let j = if i < 5 { i + 5 } else { i - 5 };
-            sigma[(i, j)] += q.coupling[ci];
-        }
-        for j in 0..NT {
-            for i in (j + 1)..NT {
-                sigma[(j, i)] = sigma[(i, j)];
+            if i >= 5 {
+                sigma[(i, i - 5)] += q.coupling[ci];
             }
         }
+        mirror_lower(sigma);
         Some(())
     }
 
-    /// The pose innovation on `sigma`: `H_r = H T`, whose rows are unit rows of the kept
-    /// position and attitude coordinates and, for the eliminated position axis, the row of
-    /// `T` giving `dp_axis`.
-    pub(super) fn pose_innovation(
+    /// The gated pose update of `sigma` in place, by six sequential scalar updates on the
+    /// tangent coordinates (the measurement noise is diagonal, so they equal the joint
+    /// update): `H_r = H T` has five unit rows (the kept position axes and the attitude)
+    /// and, for the eliminated position axis, the row `m_0` of `T` giving `dp_axis`. Each
+    /// scalar update with row `h`, variance `v` and residual `e = r_a - h delta` is
+    /// `s = h Sigma h^T + v`, `delta += Sigma h^T e / s`, `Sigma -= (Sigma h^T)(Sigma h^T)^T / s`
+    /// (on the lower triangle, mirrored at the end: exactly symmetric); the squared
+    /// Mahalanobis distance of the pose is the sum of `e^2 / s`. No square roots, and
+    /// `Sigma h^T` is a column of `Sigma` for the unit rows.
+    ///
+    /// Returns whether the pose passed the gate `gate` (`sigma` is changed only then), its
+    /// squared distance and the correction `delta`; `None` (and `sigma` unchanged) when an
+    /// innovation variance is not positive or the distance is not finite.
+    pub(super) fn pose_update(
         &self,
-        sigma: &Tangent,
+        sigma: &mut Tangent,
         r: &[f64; 6],
         variances: &[f64; 6],
-    ) -> Option<Innovation<NT, 6>> {
-        // Measured coordinate a (0..6) is kept coordinate `a` below the axis, `a - 1` above.
-        let unit = |a: usize| (a != self.axis).then(|| if a < self.axis { a } else { a - 1 });
-        let m0 = &self.eliminated[0];
-        let mut hp = [[0.0; NT]; 6];
-        for (a, row) in hp.iter_mut().enumerate() {
-            match unit(a) {
-                Some(i) => row.copy_from_slice(sigma.column(i).as_slice()),
-                None => {
-                    for (j, &m) in m0.iter().enumerate() {
-                        for (acc, s) in row.iter_mut().zip(sigma.column(j).iter()) {
-                            *acc += s * m;
-                        }
-                    }
+        gate: f64,
+    ) -> Option<(bool, f64, [f64; NT])> {
+        let mut work = [[0.0; NT]; NT];
+        for (w, col) in work.iter_mut().zip(sigma.as_slice().chunks_exact(NT)) {
+            w.copy_from_slice(col);
+        }
+        let (d2, delta) = match self.axis {
+            0 => sequential_pose_update::<0>(&self.eliminated[0], &mut work, r, variances)?,
+            1 => sequential_pose_update::<1>(&self.eliminated[0], &mut work, r, variances)?,
+            _ => sequential_pose_update::<2>(&self.eliminated[0], &mut work, r, variances)?,
+        };
+        if d2 > gate {
+            return Some((false, d2, delta));
+        }
+        for (j, (col, w)) in sigma
+            .as_mut_slice()
+            .chunks_exact_mut(NT)
+            .zip(&work)
+            .enumerate()
+        {
+            if let (Some(dst), Some(src)) = (col.get_mut(j..), w.get(j..)) {
+                dst.copy_from_slice(src);
+            }
+        }
+        mirror_lower(sigma);
+        Some((true, d2, delta))
+    }
+}
+
+/// [`TangentBasis::pose_update`] for the eliminated axis `K` on the columns `work` of the
+/// symmetric covariance (on return only the lower triangle, `work[j][i]` for `i >= j`, is
+/// the update's). The eliminated row first, while `work` is still the full symmetric
+/// matrix (its `Sigma m_0` reads whole columns); then the unit rows, whose columns are
+/// read from the lower triangle.
+fn sequential_pose_update<const K: usize>(
+    m0: &[f64; NT],
+    work: &mut [[f64; NT]; NT],
+    r: &[f64; 6],
+    variances: &[f64; 6],
+) -> Option<(f64, [f64; NT])> {
+    let mut delta = [0.0; NT];
+    let mut d2 = 0.0;
+    // The eliminated position axis: Sigma m_0 from the full columns.
+    let mut ph = [0.0; NT];
+    for (col, &m) in work.iter().zip(m0) {
+        for (acc, x) in ph.iter_mut().zip(col) {
+            *acc += x * m;
+        }
+    }
+    let scalar = |a: usize, ph: &[f64; NT]| Scalar {
+        s: ph_dot(ph, a, K, m0) + variances[a],
+        r: r[a],
+    };
+    if !scalar(K, &ph).fuse(work, &ph, 0.0, &mut delta, &mut d2) {
+        return None;
+    }
+    // The unit rows: measured coordinate a is kept slot a below K, a - 1 above (the
+    // attitude, 3..6, at slots 2..5).
+    for a in (0..6).filter(|&a| a != K) {
+        let slot = if a < K { a } else { a - 1 };
+        let ph: [f64; NT] = std::array::from_fn(|k| {
+            if k >= slot {
+                work[slot][k]
+            } else {
+                work[k][slot]
+            }
+        });
+        let hx = delta[slot];
+        if !scalar(a, &ph).fuse(work, &ph, hx, &mut delta, &mut d2) {
+            return None;
+        }
+    }
+    d2.is_finite().then_some((d2, delta))
+}
+
+/// One scalar measurement: its innovation variance `h Sigma h^T + v` and its residual.
+struct Scalar {
+    s: f64,
+    r: f64,
+}
+
+impl Scalar {
+    /// Fuses the measurement whose `Sigma h^T` is `ph` and whose prediction from the
+    /// correction so far is `hx` into the lower triangle of `work`, `delta` and `d2`;
+    /// `false` (nothing changed) when the variance is not positive.
+    #[inline(always)]
+    fn fuse(
+        &self,
+        work: &mut [[f64; NT]; NT],
+        ph: &[f64; NT],
+        hx: f64,
+        delta: &mut [f64; NT],
+        d2: &mut f64,
+    ) -> bool {
+        if !(self.s > 0.0 && self.s.is_finite()) {
+            return false;
+        }
+        let inv = 1.0 / self.s;
+        let e = self.r - hx;
+        *d2 += e * e * inv;
+        let gain = e * inv;
+        for (x, p) in delta.iter_mut().zip(ph) {
+            *x += p * gain;
+        }
+        for (j, w) in work.iter_mut().enumerate() {
+            let c = ph[j] * inv;
+            if let (Some(lower), Some(p)) = (w.get_mut(j..), ph.get(j..)) {
+                for (x, y) in lower.iter_mut().zip(p) {
+                    *x -= y * c;
                 }
             }
         }
-        let mut s = [[0.0; 6]; 6];
-        for (a, s_row) in s.iter_mut().enumerate() {
-            for (b, x) in s_row.iter_mut().enumerate().take(a + 1) {
-                *x = match unit(b) {
-                    Some(i) => hp[a][i],
-                    None => hp[a].iter().zip(m0).map(|(h, m)| h * m).sum(),
-                };
-            }
-        }
-        Innovation::from_rows(hp, s, r, variances)
+        true
     }
+}
+
+/// `h Sigma h^T` for the measured coordinate `a` given `ph = Sigma h^T`: the entry of its
+/// kept slot, or `m_0 . ph` for the eliminated position axis `k`.
+#[inline(always)]
+fn ph_dot(ph: &[f64; NT], a: usize, k: usize, m0: &[f64; NT]) -> f64 {
+    if a == k {
+        return ph.iter().zip(m0).map(|(x, m)| x * m).sum();
+    }
+    let slot = if a < k { a } else { a - 1 };
+    ph.get(slot).copied().unwrap_or(0.0)
 }
 
 /// [`TangentBasis::expand_into`] for the eliminated axis `K` (a compile-time constant, so
@@ -338,6 +465,53 @@ fn expand_on<const K: usize>(eliminated: &[[f64; NT]; 2], sigma: &Tangent, p: &m
     );
 }
 
+/// [`TangentBasis::rate_rows`] for the eliminated axis `K`, with `m` the eliminated rows of
+/// the midpoint basis.
+fn rate_rows_on<const K: usize>(
+    m: &[[f64; NT]; 2],
+    acc: &Blocks,
+    alpha: &Blocks,
+) -> [[f64; NT]; 5] {
+    let axes = KEPT_AXES.get(K).copied().unwrap_or([0, 1]);
+    [
+        tangent_row::<K>(m, acc, axes[0]),
+        tangent_row::<K>(m, acc, axes[1]),
+        tangent_row::<K>(m, alpha, 0),
+        tangent_row::<K>(m, alpha, 1),
+        tangent_row::<K>(m, alpha, 2),
+    ]
+}
+
+/// Row `i` of `A T` for the rows `blocks` of `A` (3 x 3 blocks over `(p, theta, v,
+/// omega)`): `A[i, kept] + A[i, dp_K] m_0 + A[i, dv_K] m_1`.
+#[inline(always)]
+fn tangent_row<const K: usize>(m: &[[f64; NT]; 2], blocks: &Blocks, i: usize) -> [f64; NT] {
+    let kept = KEPT.get(K).copied().unwrap_or(KEPT[2]);
+    let mut full = [0.0; 12];
+    for (chunk, block) in full.chunks_exact_mut(3).zip(blocks) {
+        for (c, x) in chunk.iter_mut().enumerate() {
+            *x = block[(i, c)];
+        }
+    }
+    let (at_p, at_v) = (full[K], full[6 + K]);
+    let mut out = [0.0; NT];
+    for (((o, &c), m0), m1) in out.iter_mut().zip(&kept).zip(&m[0]).zip(&m[1]) {
+        *o = full[c] + at_p * m0 + at_v * m1;
+    }
+    out
+}
+
+/// The kept rows of the 12 x 2 matrix `a`, transposed (2 x 10), for the eliminated axis `K`.
+fn kept_rows<const K: usize>(a: &[[f64; 2]; 12]) -> [[f64; NT]; 2] {
+    let kept = KEPT.get(K).copied().unwrap_or(KEPT[2]);
+    let mut out = [[0.0; NT]; 2];
+    for (j, &k) in kept.iter().enumerate() {
+        out[0][j] = a[k][0];
+        out[1][j] = a[k][1];
+    }
+    out
+}
+
 /// [`TangentBasis::gather`] for the eliminated axis `K`.
 fn gather_on<const K: usize>(p: &Covariance) -> Tangent {
     let kept = KEPT.get(K).copied().unwrap_or(KEPT[2]);
@@ -345,23 +519,12 @@ fn gather_on<const K: usize>(p: &Covariance) -> Tangent {
 }
 
 /// [`TangentBasis::reduce`] for the eliminated axis `K`.
-fn reduce_on<const K: usize>(
-    eliminated: &[[f64; NT]; 2],
-    m: &Covariance,
-    c: Option<&ConstraintJacobian>,
-) -> Tangent {
+fn reduce_on<const K: usize>(eliminated: &[[f64; NT]; 2], m: &Covariance) -> Tangent {
     let (d0, d1) = (block::POSITION + K, block::LINEAR_VELOCITY + K);
     let kept = KEPT.get(K).copied().unwrap_or(KEPT[2]);
     let slice = m.as_slice();
     let column = |k: usize| slice.get(12 * k..12 * k + 12).unwrap_or(&[]);
     let (c0, c1) = (column(d0), column(d1));
-    // Rows of C' (zero without a correction) and the kept axes of n.
-    let rows: [[f64; 12]; 2] = match c {
-        Some(c) => std::array::from_fn(|r| std::array::from_fn(|j| c[(r, j)])),
-        None => [[0.0; 12]; 2],
-    };
-    let axes = KEPT_AXES.get(K).copied().unwrap_or([0, 1]);
-    let n_kept = axes.map(|i| rows[0][i]);
     let mut out = Tangent::zeros();
     for (b, out_col) in out.as_mut_slice().chunks_exact_mut(NT).enumerate() {
         let (m0, m1) = (eliminated[0][b], eliminated[1][b]);
@@ -369,25 +532,83 @@ fn reduce_on<const K: usize>(
         for (((x, a), u), v) in g.iter_mut().zip(column(kept[b])).zip(c0).zip(c1) {
             *x = a + u * m0 + v * m1;
         }
-        // C' g in two lanes (even and odd entries), which the compiler vectorises.
-        let mut cg = [[0.0; 2]; 2];
-        for (lanes, row) in cg.iter_mut().zip(&rows) {
-            for (r, x) in row.chunks_exact(2).zip(g.chunks_exact(2)) {
-                lanes[0] += r[0] * x[0];
-                lanes[1] += r[1] * x[1];
-            }
-        }
-        let (cg0, cg1) = (cg[0][0] + cg[0][1], cg[1][0] + cg[1][1]);
         for (o, &i) in out_col.iter_mut().zip(&kept) {
             *o = g.get(i).copied().unwrap_or(0.0);
         }
-        // Kept slots: positions 0, 1 and velocities 5, 6.
-        for (slot, n) in n_kept.iter().enumerate() {
-            out_col[slot] -= n * cg0;
-            out_col[5 + slot] -= n * cg1;
-        }
     }
     out
+}
+
+/// The step map on the tangent coordinates, `F_r = I + h A_r + (h A_r)^2 / 2`, from the
+/// dynamic rows `b` of `A_r` ([`TangentBasis::rate_rows`]) and `W = [omega]x` at the
+/// midpoint, by rows and as a matrix.
+///
+/// In the kept order `(p_a, p_b, theta, v_a, v_b, omega)` the kinematic rows of `A_r` are
+/// fixed: `d(dp_a)/dt = dv_a` (the kept position rows of `A T` are the kept velocity rows
+/// of `T`, unit rows) and `d(dtheta)/dt = W dtheta + domega`, so
+/// `A_r = [[0, 0, 0, I_2, 0], [0, W, 0, 0, I_3], [b]]` and `A_r^2` has the rows `b[0..2]`,
+/// `[0, W^2, 0, 0, W] + b[2..5]` and `b A_r` with
+/// `(b A_r)[r, c] = sum_l b[r, 5 + l] b[l, c] + [c in theta] (b[r, theta] W)[c]
+/// + [c >= 5] b[r, c - 5]`: 5 x 5 x 10 multiply-adds instead of a 12 x 12 product.
+fn reduced_step_map(
+    b: &[[f64; NT]; 5],
+    w: &nalgebra::Matrix3<f64>,
+    h: f64,
+) -> ([[f64; NT]; NT], Tangent) {
+    let h2 = 0.5 * h * h;
+    let mut rows = [[0.0; NT]; NT];
+    // rows = A_r^2, then F_r = I + h A_r + h2 rows.
+    rows[0] = b[0];
+    rows[1] = b[1];
+    let w2 = w * w;
+    for i in 0..3 {
+        let row = &mut rows[2 + i];
+        *row = b[2 + i];
+        for j in 0..3 {
+            row[2 + j] += w2[(i, j)];
+            row[7 + j] += w[(i, j)];
+        }
+    }
+    for (r, b_row) in b.iter().enumerate() {
+        let mut acc = [0.0; NT];
+        for (l, b_l) in b.iter().enumerate() {
+            let s = b_row[5 + l];
+            for (a, x) in acc.iter_mut().zip(b_l) {
+                *a += s * x;
+            }
+        }
+        for c in 0..3 {
+            acc[2 + c] += b_row[2] * w[(0, c)] + b_row[3] * w[(1, c)] + b_row[4] * w[(2, c)];
+        }
+        for c in 5..NT {
+            acc[c] += b_row[c - 5];
+        }
+        rows[5 + r] = acc;
+    }
+    // + h A_r, into the rows of A_r^2 scaled.
+    let mut phi = [[0.0; NT]; NT];
+    for (p_row, sq) in phi.iter_mut().zip(&rows) {
+        for (x, y) in p_row.iter_mut().zip(sq) {
+            *x = h2 * y;
+        }
+    }
+    for (r, b_row) in b.iter().enumerate() {
+        for (x, y) in phi[5 + r].iter_mut().zip(b_row) {
+            *x += h * y;
+        }
+    }
+    phi[0][5] += h;
+    phi[1][6] += h;
+    for i in 0..3 {
+        for j in 0..3 {
+            phi[2 + i][2 + j] += h * w[(i, j)];
+        }
+        phi[2 + i][7 + i] += h;
+    }
+    for (i, row) in phi.iter_mut().enumerate() {
+        row[i] += 1.0;
+    }
+    (phi, Tangent::from_fn(|i, j| phi[i][j]))
 }
 
 /// The white-acceleration process noise `Q(dt)` by its non-zero entries.
@@ -443,22 +664,28 @@ impl TetherStep<'_> {
             }
         };
         let (n, h) = self.dynamics.steps(dt);
-        let mut f = Covariance::zeros();
-        let (state, c_next, flow) = if n == 1 && h <= SHORT_STEP {
-            // One step: S J_p Phi T without forming J_p Phi.
-            let raw = self
-                .dynamics
-                .short_step_with_jacobian_into(&est.state, h, &mut f);
+        let (state, c_next, next, f_rows, flow) = if n == 1 && h <= SHORT_STEP {
+            // One step: the reduced rate matrix at the midpoint, F_r = exp(h A_r) to
+            // second order on the tangent coordinates.
+            let raw = self.dynamics.rk4(&est.state, h);
             let state = self.dynamics.project(&raw);
             let c_next = self.dynamics.constraint_jacobian(&state)?;
-            (state, c_next, basis.reduce(&f, Some(&c_next)))
+            let next = TangentBasis::new(&c_next, basis.axis())?;
+            let mid = midpoint(&est.state, &raw);
+            let (acc, alpha) = self.dynamics.tether_rate_blocks(&mid)?;
+            let rows = basis.rate_rows(&next, &acc, &alpha);
+            let (f_rows, flow) = reduced_step_map(&rows, &mid.angular_velocity.cross_matrix(), h);
+            (state, c_next, next, f_rows, flow)
         } else {
             let (state, f) = self.dynamics.flow_with_jacobian(&est.state, dt);
             let c_next = self.dynamics.constraint_jacobian(&state)?;
-            (state, c_next, basis.reduce(&f, None))
+            let next = TangentBasis::new(&c_next, basis.axis())?;
+            let flow = basis.reduce(&f);
+            let f_rows = std::array::from_fn(|i| std::array::from_fn(|j| flow[(i, j)]));
+            (state, c_next, next, f_rows, flow)
         };
-        let next = TangentBasis::new(&c_next, basis.axis())?;
-        congruence_dense_into(&flow, &basis.gather(&est.covariance), sigma);
+        // The lower triangle; the noise below completes and mirrors it.
+        congruence_lower_into(&f_rows, &flow, &basis.gather(&est.covariance), sigma);
         next.add_conditioned_noise(sigma, &self.process_noise(dt), &c_next)?;
         Some((state, next))
     }
@@ -500,16 +727,15 @@ impl TetherStep<'_> {
             .predict(est, pose.t, &mut sigma)
             .ok_or_else(|| failure("tether tangent space"))?;
         let (r, variances) = pose_residual(self.settings, &predicted, pose);
-        let innovation = basis
-            .pose_innovation(&sigma, &r, &variances)
-            .ok_or_else(|| failure("innovation covariance factorisation"))?;
-        if innovation.d2 > self.settings.gate_threshold {
+        let (accepted, d2, delta) = basis
+            .pose_update(&mut sigma, &r, &variances, self.settings.gate_threshold)
+            .ok_or_else(|| failure("innovation variance"))?;
+        if !accepted {
             est.t = pose.t;
             est.state = predicted;
             basis.expand_into(&sigma, &mut est.covariance);
-            return Ok((false, innovation.d2, basis));
+            return Ok((false, d2, basis));
         }
-        let delta = innovation.apply(&mut sigma);
         let corrected = predicted.retract(&basis.tangent(&delta));
         let state = self.dynamics.project(&corrected);
         let next = self
@@ -523,7 +749,7 @@ impl TetherStep<'_> {
         est.t = pose.t;
         est.state = state;
         next.expand_into(&sigma, &mut est.covariance);
-        Ok((true, innovation.d2, next))
+        Ok((true, d2, next))
     }
 }
 
@@ -584,10 +810,75 @@ mod tests {
         assert_eq!(got, got.transpose());
     }
 
-    /// `S J_p Phi T` from `C'` (no projection rows) equals the product with the projection's
-    /// full Jacobian, over one 4 ms step of a swing with an off-centre attachment and spin.
+    /// The sequential scalar pose update equals the joint Kalman update with `H_r = H T`
+    /// (distance, correction, covariance), for each eliminated axis; a gated pose leaves
+    /// `sigma` unchanged.
     #[test]
-    fn reduction_through_the_constraint_equals_the_projection_jacobian() {
+    fn sequential_pose_update_equals_the_joint_update() {
+        let a = Tangent::from_fn(|i, j| ((i * 5 + j * 11) % 7) as f64 * 0.1 - 0.3);
+        let sigma = a * a.transpose() * 1e-4 + Tangent::identity() * 1e-6;
+        let r = [1e-3, -2e-3, 5e-4, 3e-3, -1e-3, 2e-3];
+        let variances = [1e-6, 1e-6, 1e-6, 7.6e-5, 7.6e-5, 7.6e-5];
+        for axis in 0..3 {
+            let c = ConstraintJacobian::from_fn(|i, j| {
+                ((i * 7 + j * 3) % 5) as f64 * 0.1 - 0.2
+                    + if j == axis || (i == 1 && j == 6 + axis) {
+                        0.9
+                    } else {
+                        0.0
+                    }
+            });
+            let Some(basis) = TangentBasis::new(&c, axis) else {
+                panic!("no basis");
+            };
+            // H_r: the position and attitude rows of T.
+            let mut h = SMatrix::<f64, 6, NT>::zeros();
+            for k in 0..NT {
+                let mut delta = [0.0; NT];
+                delta[k] = 1.0;
+                let dx = basis.tangent(&delta);
+                for m in 0..6 {
+                    h[(m, k)] = dx[m];
+                }
+            }
+            let rm = SMatrix::<f64, 6, 6>::from_diagonal(&nalgebra::SVector::from(variances));
+            let s_inv = (h * sigma * h.transpose() + rm)
+                .try_inverse()
+                .unwrap_or_else(SMatrix::zeros);
+            let gain = sigma * h.transpose() * s_inv;
+            let rv = nalgebra::SVector::<f64, 6>::from(r);
+            let d2 = (rv.transpose() * s_inv * rv)[(0, 0)];
+            let expected = sigma - gain * h * sigma;
+            let mut got = sigma;
+            let Some((accepted, got_d2, delta)) = basis.pose_update(&mut got, &r, &variances, 1e9)
+            else {
+                panic!("update failed");
+            };
+            assert!(accepted);
+            assert!((got_d2 - d2).abs() < 1e-9 * d2, "{got_d2} vs {d2}");
+            let dx = gain * rv;
+            for k in 0..NT {
+                assert!((delta[k] - dx[k]).abs() < 1e-9 * dx.abs().max());
+            }
+            assert!((got - expected).abs().max() < 1e-9 * sigma.abs().max());
+            assert_eq!(got, got.transpose());
+            let mut gated = sigma;
+            let Some((accepted, _, _)) = basis.pose_update(&mut gated, &r, &variances, 0.5 * d2)
+            else {
+                panic!("update failed");
+            };
+            assert!(!accepted);
+            assert_eq!(gated, sigma);
+        }
+    }
+
+    /// The reduced step map `I + h A_r + (h A_r)^2 / 2` equals central differences of one
+    /// 4 ms step (RK4 and the projection) in tangent coordinates, and the previous
+    /// formulation (`S J_p Phi T`, the 12 x 12 second-order step Jacobian times the
+    /// projection's), both to their truncation error, over a swing with an off-centre
+    /// attachment and spin.
+    #[test]
+    fn reduced_step_map_equals_central_differences_of_the_step() {
         use crate::body::BodyModel;
         use crate::environment::{Environment, Tether};
         use nalgebra::{UnitQuaternion, Vector3};
@@ -596,8 +887,8 @@ mod tests {
             3.0,
             Vector3::new(0.08, -0.05, 0.21),
         );
-        let Ok(d) = Dynamics::new(&BodyModel::default(), &Environment::Tether(tether), 0.004)
-        else {
+        let h = 0.004;
+        let Ok(d) = Dynamics::new(&BodyModel::default(), &Environment::Tether(tether), h) else {
             panic!("invalid model");
         };
         let orientation = UnitQuaternion::from_euler_angles(0.3, -0.25, 0.8);
@@ -608,28 +899,56 @@ mod tests {
             linear_velocity: Vector3::new(0.3, 1.5, -0.4),
             angular_velocity: Vector3::new(0.4, -0.3, 2.2),
         });
-        let (Some(c), (raw, phi)) = (
+        let raw = d.rk4(&start, h);
+        let end = d.project(&raw);
+        let mid = midpoint(&start, &raw);
+        let (Some(c), Some(c_end), Some((acc, alpha))) = (
             d.constraint_jacobian(&start),
-            d.smooth_step_with_jacobian(&start, 0.004),
+            d.constraint_jacobian(&end),
+            d.tether_rate_blocks(&mid),
         ) else {
             panic!("no constraint");
         };
-        let Some(basis) = TangentBasis::new(&c, TangentBasis::axis_of(&c)) else {
+        let (Some(basis), Some(next)) = (
+            TangentBasis::new(&c, TangentBasis::axis_of(&c)),
+            TangentBasis::new(&c_end, TangentBasis::axis_of(&c)),
+        ) else {
             panic!("no basis");
         };
-        let next = d.project(&raw);
-        let Some(c_next) = d.constraint_jacobian(&next) else {
-            panic!("no constraint");
+        let (rows, got) = reduced_step_map(
+            &basis.rate_rows(&next, &acc, &alpha),
+            &mid.angular_velocity.cross_matrix(),
+            h,
+        );
+        assert_eq!(Tangent::from_fn(|i, j| rows[i][j]), got);
+        let eps = 1e-6;
+        let kept_error = |delta: &[f64; NT]| -> [f64; NT] {
+            let x = d.project(&d.rk4(&start.retract(&basis.tangent(delta)), h));
+            let dx = x.difference(&end);
+            basis.kept.map(|i| dx[i])
         };
-        let full = basis.reduce(&(d.projection_jacobian(&raw) * phi), None);
-        let got = basis.reduce(&phi, Some(&c_next));
-        // The raw state's drift off the constraint enters as O(drift): 3e-11 here.
-        let err = (got - full).abs().max();
-        assert!(err < 1e-9 * full.abs().max(), "deviation {err:e}");
-        // Without the correction: off by the step Jacobian's truncation residue normal to
-        // the constraint (1.4e-7 here), which the projection removes.
-        let plain = basis.reduce(&phi, None);
-        let skipped = (plain - full).abs().max();
-        assert!(skipped > 1e-8 * full.abs().max(), "without: {skipped:e}");
+        let mut numeric = Tangent::zeros();
+        for j in 0..NT {
+            let (mut plus, mut minus) = ([0.0; NT], [0.0; NT]);
+            plus[j] = eps;
+            minus[j] = -eps;
+            let (a, b) = (kept_error(&plus), kept_error(&minus));
+            for i in 0..NT {
+                numeric[(i, j)] = (a[i] - b[i]) / (2.0 * eps);
+            }
+        }
+        let scale = numeric.abs().max();
+        let err = (got - numeric).abs().max();
+        let (raw_12, phi) = d.smooth_step_with_jacobian(&start, h);
+        let previous = basis.reduce(&(d.projection_jacobian(&raw_12) * phi));
+        let previous_err = (previous - numeric).abs().max();
+        let gap = (got - previous).abs().max();
+        // Measured: 4.1e-6 (the previous formulation 4.0e-6, in the same entry: the
+        // second-order truncation), the two 1.9e-7 apart.
+        assert!(err < 1e-5 * scale, "against central differences: {err:e}");
+        assert!(err < 1.1 * previous_err, "{err:e} vs {previous_err:e}");
+        assert!(gap < 1e-6 * scale, "against S J_p Phi T: {gap:e}");
+        // Not the identity: the step moves the tangent coordinates.
+        assert!((got - Tangent::identity()).abs().max() > 1e-3);
     }
 }
