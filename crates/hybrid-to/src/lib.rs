@@ -33,8 +33,8 @@ pub mod solvers;
 pub mod transcription;
 
 pub use nlp::{
-    EvalError, EvalOutput, EvalRequest, HessianRequest, Iterate, Nlp, NlpBounds, NlpDims,
-    SparsityPattern,
+    new_structure_id, EvalError, EvalOutput, EvalRequest, HessianRequest, Iterate, Nlp, NlpBounds,
+    NlpDims, SparsityPattern,
 };
 pub use solution::{KktErrors, Solution, SolveStatus, Timings};
 pub use solvers::ipm::{BarrierStrategy, IpmSettings, IpmSolver, KktFactorisation};

@@ -233,10 +233,29 @@ pub enum EvalError {
     },
 }
 
+/// A structure identifier no other call in this process returns (for
+/// [`Nlp::structure_id`]).
+pub fn new_structure_id() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+}
+
 /// A nonlinear program as the solvers see it.
 pub trait Nlp {
-    /// Sizes and sparsity; called once per solve.
+    /// Sizes and sparsity; called once per solve (unless
+    /// [`Nlp::structure_id`] lets the solver reuse its copy).
     fn dims(&self) -> NlpDims;
+
+    /// An identifier of the structure [`Nlp::dims`] returns, for problems
+    /// whose sizes and sparsity never change: equal `Some` values promise
+    /// equal `dims()`, so a solver that kept the structure of that
+    /// identifier may skip `dims()` and the pattern comparison. Take one
+    /// from [`new_structure_id`] when the structure is fixed (at build
+    /// time) and never return it for another structure. Default `None`:
+    /// `dims()` is called and compared on every solve.
+    fn structure_id(&self) -> Option<u64> {
+        None
+    }
 
     /// Fills the bounds; `out`'s vectors are resized by the callee.
     fn bounds(&self, out: &mut NlpBounds);

@@ -179,3 +179,34 @@ fn watchdog_takes_full_steps_from_the_constant_guess() {
         .all(|r| r.iter == 0 || r.alpha_pr == 1.0));
     assert!(sol.iterations <= 5, "{} iterations", sol.iterations);
 }
+
+#[test]
+fn structure_ids_are_per_problem_and_a_shared_solver_matches_fresh_ones() {
+    let graph = ExprGraph::new();
+    let mut swing = ivp::swing_ivp(&graph, &ivp::swing_state(20.0));
+    let mut other = ivp::swing_ivp(&graph, &ivp::swing_state(20.5));
+    let mut flight = ivp::free_flight_ivp(&graph, &ivp::free_flight_state());
+    let ids = [
+        swing.structure_id(),
+        other.structure_id(),
+        flight.structure_id(),
+    ];
+    assert!(ids.iter().all(Option::is_some), "{ids:?}");
+    assert!(ids[0] != ids[1] && ids[1] != ids[2] && ids[0] != ids[2]);
+    assert_eq!(swing.structure_id(), ids[0], "the identifier is stable");
+    // One solver through problems of two structures and back (the cached
+    // structure must follow the problem), against a fresh solver for each.
+    let mut shared = solver(true);
+    for which in [0, 2, 1, 0] {
+        let problem: &mut dyn Nlp = match which {
+            0 => &mut swing,
+            1 => &mut other,
+            _ => &mut flight,
+        };
+        let a = shared.solve(problem);
+        let b = solver(true).solve(problem);
+        assert_eq!(a.status, SolveStatus::Solved);
+        assert_eq!(a.iterations, b.iterations);
+        assert_eq!(a.x, b.x);
+    }
+}

@@ -124,6 +124,9 @@ pub struct Problem {
     jac_in_order: bool,
     hess_in_order: bool,
     stats: ModelStats,
+    /// [`Nlp::structure_id`]: the structure is fixed when the problem is
+    /// compiled.
+    structure_id: u64,
 }
 
 impl std::fmt::Debug for Problem {
@@ -403,6 +406,7 @@ impl Problem {
             jac_in_order,
             hess_in_order,
             stats,
+            structure_id: crate::nlp::new_structure_id(),
         })
     }
 
@@ -707,6 +711,10 @@ impl Nlp for Problem {
             jacobian: self.jacobian.clone(),
             hessian: self.hessian.clone(),
         }
+    }
+
+    fn structure_id(&self) -> Option<u64> {
+        Some(self.structure_id)
     }
 
     fn bounds(&self, out: &mut NlpBounds) {

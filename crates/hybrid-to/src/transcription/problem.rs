@@ -428,6 +428,10 @@ impl<M: Mode> Nlp for TrajectoryProblem<M> {
         self.problem.dims()
     }
 
+    fn structure_id(&self) -> Option<u64> {
+        self.problem.structure_id()
+    }
+
     fn bounds(&self, out: &mut NlpBounds) {
         self.problem.bounds(out);
         out.x_lower.clone_from(&self.x_lower);

@@ -110,6 +110,9 @@ pub struct IpmSolver {
     /// The last solve ended on the square-system path.
     square_used: bool,
     log: Vec<IterationRecord>,
+    /// The structure of the last problem that named it
+    /// ([`Nlp::structure_id`]), kept so that its next solve skips `dims()`.
+    structure: Option<(u64, NlpDims)>,
 }
 
 impl std::fmt::Debug for IpmSolver {
@@ -134,6 +137,7 @@ impl IpmSolver {
             square: None,
             square_used: false,
             log: Vec::new(),
+            structure: None,
         })
     }
 
@@ -193,41 +197,66 @@ impl IpmSolver {
 
     fn solve_impl(&mut self, nlp: &mut dyn Nlp, start: &Iterate, warm: bool) -> Solution {
         let t0 = Instant::now();
+        // A problem that names its structure gets it from the cache: no
+        // `dims()` copy and no pattern comparison per solve.
+        let id = nlp.structure_id();
+        let dims = match self.structure.take() {
+            Some((cached, dims)) if id == Some(cached) => dims,
+            _ => nlp.dims(),
+        };
+        let solution = self.solve_with(nlp, &dims, id, start, warm, t0);
+        self.structure = id.map(|id| (id, dims));
+        solution
+    }
+
+    fn solve_with(
+        &mut self,
+        nlp: &mut dyn Nlp,
+        dims: &NlpDims,
+        id: Option<u64>,
+        start: &Iterate,
+        warm: bool,
+        t0: Instant,
+    ) -> Solution {
         let settings = self.settings.clone();
-        let dims = nlp.dims();
         let mut bounds = NlpBounds::default();
         nlp.bounds(&mut bounds);
         self.log.clear();
         // The sparsity of a problem the workspace was built for has been
         // checked already (the duplicate-entry test is the costly part).
-        let pattern_checked = self.workspace.as_ref().is_some_and(|ws| ws.dims == dims)
+        let pattern_checked = self
+            .workspace
+            .as_ref()
+            .is_some_and(|ws| ws.same_structure(dims, id))
             || self
                 .square
                 .as_ref()
-                .is_some_and(|sq| sq.usable() && sq.fits(&dims, &bounds));
+                .is_some_and(|sq| sq.usable() && sq.fits(dims, id, &bounds));
         self.square_used = false;
-        if let Err(reason) = validate_problem(&dims, &bounds, start, pattern_checked) {
+        if let Err(reason) = validate_problem(dims, &bounds, start, pattern_checked) {
             tracing::warn!(target: "hybrid_to::ipm", "invalid problem: {reason}");
-            return invalid_solution(&dims, start, t0, None);
+            return invalid_solution(dims, start, t0, None);
         }
         let mut square_iterations = 0;
-        if settings.square_newton && square::is_square(&dims, &bounds) {
-            match self.square_path(nlp, &dims, &bounds, start, t0) {
+        if settings.square_newton && square::is_square(dims, &bounds) {
+            match self.square_path(nlp, dims, id, &bounds, start, t0) {
                 Ok(solution) => return solution,
                 Err(iterations) => square_iterations = iterations,
             }
         }
         let relax = settings.bound_relax_factor;
         let mut ws = match self.workspace.take() {
-            Some(mut ws) if ws.fits(&dims, &bounds, relax) => {
+            Some(mut ws) if ws.fits(dims, id, &bounds, relax) => {
                 ws.set_bounds(&bounds, relax);
+                // Same structure: this problem's identifier names it now.
+                ws.structure_id = id;
                 ws
             }
-            _ => match Workspace::new(&dims, &bounds, relax) {
+            _ => match Workspace::new(dims, id, &bounds, relax) {
                 Ok(ws) => ws,
                 Err(e) => {
                     tracing::warn!(target: "hybrid_to::ipm", "KKT analysis failed: {e}");
-                    return invalid_solution(&dims, start, t0, None);
+                    return invalid_solution(dims, start, t0, None);
                 }
             },
         };
@@ -237,7 +266,7 @@ impl IpmSolver {
             settings.kkt_factorisation,
         ) {
             tracing::warn!(target: "hybrid_to::ipm", "KKT analysis failed: {e}");
-            return invalid_solution(&dims, start, t0, None);
+            return invalid_solution(dims, start, t0, None);
         }
         ws.eval_time = std::time::Duration::ZERO;
         ws.linear_time = std::time::Duration::ZERO;
@@ -252,12 +281,12 @@ impl IpmSolver {
         if let Some(max_gradient) = settings.nlp_scaling_max_gradient {
             // At the user's start, before the bound push (as Ipopt).
             let x = start.x.clone();
-            let mut out = EvalOutput::new(&dims);
+            let mut out = EvalOutput::new(dims);
             let t = Instant::now();
             let r = scaled.set_gradient_scaling(&x, max_gradient, &mut out);
             ws.eval_time += t.elapsed();
             if let Err(e) = r {
-                return invalid_solution(&dims, start, t0, Some(e));
+                return invalid_solution(dims, start, t0, Some(e));
             }
             ws.set_bounds(scaled.bounds(), relax);
         }
@@ -308,16 +337,19 @@ impl IpmSolver {
         &mut self,
         nlp: &mut dyn Nlp,
         dims: &NlpDims,
+        id: Option<u64>,
         bounds: &NlpBounds,
         start: &Iterate,
         t0: Instant,
     ) -> Result<Solution, usize> {
         let sq = match &mut self.square {
-            Some(sq) if sq.fits(dims, bounds) => {
+            Some(sq) if sq.fits(dims, id, bounds) => {
                 sq.fresh = false;
+                // Same structure: this problem's identifier names it now.
+                sq.structure_id = id;
                 sq
             }
-            slot => slot.insert(square::SquareWorkspace::new(dims, bounds)),
+            slot => slot.insert(square::SquareWorkspace::new(dims, id, bounds)),
         };
         let run = square::SquareRun {
             settings: &self.settings,

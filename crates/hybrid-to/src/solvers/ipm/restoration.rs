@@ -279,8 +279,22 @@ pub(crate) fn restore(
     };
     let mut resto_nlp = RestorationNlp::new(&mut *problem, &ws.w[..n], mu);
     let mut resto_ws = match ws.resto.take() {
-        Some(r) if r.fits(&resto_nlp.dims, &resto_nlp.bounds, s.bound_relax_factor) => r,
-        _ => match Workspace::new(&resto_nlp.dims, &resto_nlp.bounds, s.bound_relax_factor) {
+        Some(r)
+            if r.fits(
+                &resto_nlp.dims,
+                None,
+                &resto_nlp.bounds,
+                s.bound_relax_factor,
+            ) =>
+        {
+            r
+        }
+        _ => match Workspace::new(
+            &resto_nlp.dims,
+            None,
+            &resto_nlp.bounds,
+            s.bound_relax_factor,
+        ) {
             Ok(r) => Box::new(r),
             Err(_) => return stop(SolveStatus::NumericalFailure, 0, None),
         },

@@ -76,6 +76,8 @@ pub(crate) fn is_square(dims: &NlpDims, bounds: &NlpBounds) -> bool {
 /// Buffers and the Jacobian's block-triangular analysis for one structure.
 pub(crate) struct SquareWorkspace {
     dims: NlpDims,
+    /// The [`Nlp::structure_id`] of the last problem solved with it.
+    pub structure_id: Option<u64>,
     fixed: Vec<bool>,
     /// `None`: the structure has no usable block-triangular form.
     factor: Option<BlockTriangular>,
@@ -105,7 +107,7 @@ pub(crate) struct SquareWorkspace {
 impl SquareWorkspace {
     /// Analyses a square problem (remembering when its Jacobian has no
     /// suitable block-triangular form, so that the analysis is not redone).
-    pub fn new(dims: &NlpDims, bounds: &NlpBounds) -> Self {
+    pub fn new(dims: &NlpDims, id: Option<u64>, bounds: &NlpBounds) -> Self {
         let fixed: Vec<bool> = bounds
             .x_lower
             .iter()
@@ -118,6 +120,7 @@ impl SquareWorkspace {
         let (n, m) = (dims.n, dims.m);
         Self {
             dims: dims.clone(),
+            structure_id: id,
             fixed,
             factor,
             free_cols,
@@ -149,15 +152,19 @@ impl SquareWorkspace {
         self.factor.is_some()
     }
 
-    /// True when this workspace was built for `dims` with the same fixed
+    /// True when this workspace was built for `dims` (known by its
+    /// structure identifier `id` when both have one) with the same fixed
     /// variables.
-    pub fn fits(&self, dims: &NlpDims, bounds: &NlpBounds) -> bool {
-        &self.dims == dims
-            && self
-                .fixed
-                .iter()
-                .zip(bounds.x_lower.iter().zip(&bounds.x_upper))
-                .all(|(&f, (l, u))| f == (l == u))
+    pub fn fits(&self, dims: &NlpDims, id: Option<u64>, bounds: &NlpBounds) -> bool {
+        let same = match (id, self.structure_id) {
+            (Some(a), Some(b)) if a == b => true,
+            _ => &self.dims == dims,
+        };
+        same && self
+            .fixed
+            .iter()
+            .zip(bounds.x_lower.iter().zip(&bounds.x_upper))
+            .all(|(&f, (l, u))| f == (l == u))
     }
 
     /// The linear-algebra counters of the last run.

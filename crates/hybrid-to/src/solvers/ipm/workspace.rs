@@ -11,6 +11,8 @@ use std::time::Duration;
 /// Iterate, evaluations, directions and the KKT system of one problem.
 pub(crate) struct Workspace {
     pub dims: NlpDims,
+    /// The [`crate::Nlp::structure_id`] of the last problem solved with it.
+    pub structure_id: Option<u64>,
     pub layout: Layout,
     pub kkt: Kkt,
     /// Primal iterate `w = (x, s)`.
@@ -57,14 +59,21 @@ pub(crate) struct Workspace {
 }
 
 impl Workspace {
-    /// Allocates for `dims` with the bound structure of `bounds`.
-    pub fn new(dims: &NlpDims, bounds: &NlpBounds, relax: f64) -> Result<Self, LinSolveError> {
+    /// Allocates for `dims` (structure identifier `id`) with the bound
+    /// structure of `bounds`.
+    pub fn new(
+        dims: &NlpDims,
+        id: Option<u64>,
+        bounds: &NlpBounds,
+        relax: f64,
+    ) -> Result<Self, LinSolveError> {
         let layout = Layout::new(bounds, relax);
         let kkt = Kkt::new(dims, &layout)?;
         let (nw, m) = (layout.nw, dims.m);
         let dim = kkt.dim();
         Ok(Self {
             dims: dims.clone(),
+            structure_id: id,
             layout,
             kkt,
             w: vec![0.0; nw],
@@ -97,8 +106,8 @@ impl Workspace {
     }
 
     /// True when this workspace fits a problem with `dims` and `bounds`.
-    pub fn fits(&self, dims: &NlpDims, bounds: &NlpBounds, relax: f64) -> bool {
-        if &self.dims != dims {
+    pub fn fits(&self, dims: &NlpDims, id: Option<u64>, bounds: &NlpBounds, relax: f64) -> bool {
+        if !self.same_structure(dims, id) {
             return false;
         }
         let other = Layout::new(bounds, relax);
@@ -106,6 +115,16 @@ impl Workspace {
             && other.has_lower == self.layout.has_lower
             && other.has_upper == self.layout.has_upper
             && other.fixed == self.layout.fixed
+    }
+
+    /// True when this workspace was built for the structure `dims`: by the
+    /// problem's structure identifier when both have one, else by comparing
+    /// the patterns.
+    pub fn same_structure(&self, dims: &NlpDims, id: Option<u64>) -> bool {
+        match (id, self.structure_id) {
+            (Some(a), Some(b)) if a == b => true,
+            _ => &self.dims == dims,
+        }
     }
 
     /// Installs new bound values (same structure) for a re-solve.
