@@ -266,11 +266,9 @@ impl BlockTriangular {
             let size = b.rows.len();
             let a = &mut self.dense[b.offset..b.offset + size * size];
             let pivots = &mut self.pivots[start..start + size];
-            if !dense_lu(a, size, pivots) {
+            let inv_diag = &mut self.inv_diag[start..start + size];
+            if !dense_lu(a, size, pivots, inv_diag) {
                 return false;
-            }
-            for (k, inv) in self.inv_diag[start..start + size].iter_mut().enumerate() {
-                *inv = 1.0 / a[k * size + k];
             }
             start += size;
         }
@@ -446,21 +444,26 @@ fn strong_components(
 
 /// In-place LU with partial pivoting of the row-major `n × n` matrix `a`
 /// (`P a = L U`, unit `L` below the diagonal); `pivots[k]` is the row
-/// swapped with `k`. False on a (relatively) zero pivot.
-fn dense_lu(a: &mut [f64], n: usize, pivots: &mut [usize]) -> bool {
+/// swapped with `k`, `inv_diag[k]` the reciprocal of `U_kk` (the sweeps
+/// multiply by it). False on a (relatively) zero pivot or wrong lengths.
+fn dense_lu(a: &mut [f64], n: usize, pivots: &mut [usize], inv_diag: &mut [f64]) -> bool {
+    if a.len() != n * n || pivots.len() != n || inv_diag.len() != n {
+        return false;
+    }
     let scale = a.iter().fold(0.0f64, |s, v| s.max(v.abs()));
     if !(scale.is_finite() && scale > 0.0) {
         return false;
     }
     let tiny = PIVOT_TOLERANCE * scale;
     for k in 0..n {
-        let mut p = k;
-        let mut best = a[k * n + k].abs();
-        for i in k + 1..n {
-            let v = a[i * n + k].abs();
+        // Partial pivoting down column `k` (the first largest entry), over
+        // whole rows so that the loop needs no index checks.
+        let (mut p, mut best) = (k, 0.0);
+        for (i, row) in a[k * n..].chunks_exact(n).enumerate() {
+            let v = row[k].abs();
             if v > best {
                 best = v;
-                p = i;
+                p = k + i;
             }
         }
         if best <= tiny {
@@ -468,18 +471,20 @@ fn dense_lu(a: &mut [f64], n: usize, pivots: &mut [usize]) -> bool {
         }
         pivots[k] = p;
         if p != k {
-            for j in 0..n {
-                a.swap(k * n + j, p * n + j);
-            }
+            let (top, bottom) = a.split_at_mut(p * n);
+            top[k * n..k * n + n].swap_with_slice(&mut bottom[..n]);
         }
-        let inv = 1.0 / a[k * n + k];
         let (upper, lower) = a.split_at_mut((k + 1) * n);
         let pivot_row = &upper[k * n..k * n + n];
+        let inv = 1.0 / pivot_row[k];
+        inv_diag[k] = inv;
+        let pivot_tail = &pivot_row[k + 1..];
         for row in lower.chunks_exact_mut(n) {
-            let l = row[k] * inv;
-            row[k] = l;
+            let (head, tail) = row.split_at_mut(k + 1);
+            let l = head[k] * inv;
+            head[k] = l;
             if l != 0.0 {
-                for (x, &u) in row[k + 1..].iter_mut().zip(&pivot_row[k + 1..]) {
+                for (x, &u) in tail.iter_mut().zip(pivot_tail) {
                     *x -= l * u;
                 }
             }
