@@ -94,7 +94,6 @@ pub(crate) struct Kkt {
     /// Static regularisation in use (0: none, block-respecting order).
     static_reg: f64,
     residual: Vec<f64>,
-    correction: Vec<f64>,
     rhs_copy: Vec<f64>,
     /// Counters since the last [`Self::reset`].
     pub stats: KktStats,
@@ -182,7 +181,6 @@ impl Kkt {
             detect_degeneracy: false,
             static_reg: STATIC_REGULARISATION,
             residual: vec![0.0; dim],
-            correction: vec![0.0; dim],
             rhs_copy: vec![0.0; dim],
             stats: KktStats {
                 analyses: 1,
@@ -489,17 +487,26 @@ impl Kkt {
         }
         let scale = 1.0 + self.rhs_copy.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         let mut previous_worst = f64::INFINITY;
+        let nw = self.nw;
         for _ in 0..max_refinement {
             self.matvec(rhs);
+            // r = b − (K x − S x) with the static part S = ±ε, primal rows
+            // then dual rows (no per-row branch).
             let mut worst = 0.0f64;
-            for (i, (r, b)) in self.residual.iter_mut().zip(&self.rhs_copy).enumerate() {
-                let static_part = if i < self.nw {
-                    self.static_reg
-                } else {
-                    -self.static_reg
-                };
-                *r = b - (*r - static_part * rhs[i]);
-                worst = worst.max(r.abs());
+            let parts = [
+                (0..nw, self.static_reg),
+                (nw..self.residual.len(), -self.static_reg),
+            ];
+            for (range, static_part) in parts {
+                let (r, b, x) = (
+                    &mut self.residual[range.clone()],
+                    &self.rhs_copy[range.clone()],
+                    &rhs[range],
+                );
+                for ((r, b), x) in r.iter_mut().zip(b).zip(x) {
+                    *r = b - (*r - static_part * x);
+                    worst = worst.max(r.abs());
+                }
             }
             // Converged, or stagnating (refinement cannot do better than
             // the conditioning allows).
@@ -507,13 +514,13 @@ impl Kkt {
                 break;
             }
             previous_worst = worst;
-            self.correction.copy_from_slice(&self.residual);
+            // The residual is not needed after this step: solve in place.
             self.stats.solves += 1;
             match &self.supernodal {
-                Some(f) => f.solve_in_place(&mut self.correction)?,
-                None => self.factor.solve_in_place(&mut self.correction)?,
+                Some(f) => f.solve_in_place(&mut self.residual)?,
+                None => self.factor.solve_in_place(&mut self.residual)?,
             }
-            for (x, c) in rhs.iter_mut().zip(&self.correction) {
+            for (x, c) in rhs.iter_mut().zip(&self.residual) {
                 *x += c;
             }
         }
