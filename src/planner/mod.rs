@@ -174,6 +174,9 @@ impl Nlp for PlannerNlp {
     fn dims(&self) -> NlpDims {
         self.problem.dims()
     }
+    fn structure_id(&self) -> Option<u64> {
+        self.problem.structure_id()
+    }
     fn bounds(&self, out: &mut NlpBounds) {
         out.clone_from(&self.bounds);
     }
