@@ -38,6 +38,11 @@ fn arms_near(p: &Vector3<f64>) -> Vec<ArmStart> {
 /// A box swinging on the default 3 m tether, released from rest at 20°,
 /// planned 0.25 s before it passes the bottom (≈ 1.8 m/s).
 fn swing_input() -> PlanningInput {
+    swing_input_ahead(0.25)
+}
+
+/// As [`swing_input`], planned `lead` seconds before the bottom.
+fn swing_input_ahead(lead: f64) -> PlanningInput {
     let tether = Tether::default();
     let body = BodyModel::default();
     let env = Environment::Tether(tether);
@@ -60,7 +65,7 @@ fn swing_input() -> PlanningInput {
         .min_by(|a, b| a.state.position.z.total_cmp(&b.state.position.z))
         .unwrap_or_else(|| panic!("no knots"));
     let (bottom, bottom_position) = (lowest.t, lowest.state.position);
-    let t0 = bottom - 0.25;
+    let t0 = bottom - lead;
     let start = predictor
         .predict(0.0, &release, &[t0])
         .unwrap_or_else(|e| panic!("{e}"));
@@ -434,4 +439,89 @@ fn an_unconverged_replan_keeps_the_last_plan_as_the_next_warm_start() {
     let mut bad = PlannerConfig::default();
     bad.replan_max_iter = 0;
     assert!(bad.validate().is_err());
+}
+
+/// The largest excess `max(v, 0)² − (2 a g + m²)` of a pad's normal closing speed `v`
+/// on its predicted face over the landing cap, at the approach knots of `plan` where the
+/// object is within the guard distance of its contact position (gap `g` to the face).
+fn landing_excess(plan: &Plan, config: &PlannerConfig) -> f64 {
+    let nf = config.free_intervals;
+    let Some(contact) = plan.object.get(nf) else {
+        panic!("no contact state");
+    };
+    let (a, m) = (config.approach_deceleration, config.landing_speed_margin);
+    let mut worst = f64::NEG_INFINITY;
+    for arm in &plan.arms {
+        let pad_body = arm.contact_point_body - arm.contact_normal_body * config.pad_radius;
+        for knot in plan.object.iter().take(nf).skip(1) {
+            let s = &knot.state;
+            if (s.position - contact.state.position).norm() > config.approach_guard_distance {
+                continue;
+            }
+            let pad = arm.sample_at(knot.t).unwrap_or_else(|| panic!("no sample"));
+            let r = s.orientation * pad_body;
+            let inward = s.orientation * arm.contact_normal_body;
+            let face_velocity = s.linear_velocity + s.angular_velocity.cross(&r);
+            let closing = inward.dot(&(pad.velocity - face_velocity)).max(0.0);
+            let gap = -inward.dot(&(pad.position - (s.position + r)));
+            worst = worst.max(closing * closing - (2.0 * a * gap.max(0.0) + m * m));
+        }
+    }
+    worst
+}
+
+/// Warm re-plans every 4 ms of a swing, from 0.6 s to 0.05 s before contact (the
+/// pipeline's first plan comes 0.78 s ahead), each from the previous plan's pad state;
+/// returns the last plan.
+fn replanned_swing(config: &PlannerConfig) -> Plan {
+    let input = swing_input_ahead(0.6);
+    let mut planner =
+        Planner::new(config.clone(), PlannerVariant::Aware).unwrap_or_else(|e| panic!("{e}"));
+    let mut plan = planner.plan(&input).unwrap_or_else(|e| panic!("{e}"));
+    let predictor = Predictor::new(
+        &input.body,
+        &input.environment,
+        &PredictorSettings::default(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let mut t = input.t0;
+    while t + 0.004 < input.contact_time_guess - 0.05 {
+        t += 0.004;
+        let state = predictor
+            .predict(input.t0, &input.object_state, &[t])
+            .unwrap_or_else(|e| panic!("{e}"))[0]
+            .state;
+        let arms = plan
+            .arms
+            .iter()
+            .map(|a| {
+                let s = a.sample_at(t).unwrap_or_else(|| panic!("no sample"));
+                ArmStart {
+                    position: s.position,
+                    velocity: s.velocity,
+                }
+            })
+            .collect();
+        let next = PlanningInput {
+            t0: t,
+            object_state: state,
+            arms,
+            ..input.clone()
+        };
+        plan = planner.plan(&next).unwrap_or_else(|e| panic!("{e}"));
+        assert!(plan.stats.warm && plan.stats.converged, "{:?}", plan.stats);
+    }
+    plan
+}
+
+#[test]
+fn warm_replans_land_under_the_closing_speed_cap() {
+    let config = PlannerConfig::default();
+    let capped = landing_excess(&replanned_swing(&config), &config);
+    let mut open = config.clone();
+    open.landing_speed_margin = 100.0;
+    let uncapped = landing_excess(&replanned_swing(&open), &config);
+    println!("landing excess with the cap {capped:.2e}, without {uncapped:.2e} (m/s)²");
+    assert!(capped <= 1e-4, "{capped}");
+    assert!(uncapped > 1e-3, "the cap never binds here: {uncapped}");
 }

@@ -21,6 +21,36 @@ fn put(x: &mut [f64], at: usize, values: &[f64]) {
 /// Writes the parameter block into `x`.
 pub(crate) fn set_parameters(x: &mut [f64], layout: &Layout, params: &[f64]) {
     put(x, layout.params, params);
+    fit_landing_slacks(x, layout);
+}
+
+/// Sets each landing-cap slack to what the guess's closing speed needs, so that a warm
+/// start from a plan made without the cap (a cold first plan) or with another face
+/// prediction starts feasible in those rows instead of far outside them.
+fn fit_landing_slacks(x: &mut [f64], layout: &Layout) {
+    let v3 = |x: &[f64], at: usize| {
+        x.get(at..at + 3)
+            .map_or(Vector3::zeros(), Vector3::from_column_slice)
+    };
+    for (k, slacks) in layout.landing_slack.iter().enumerate() {
+        for (i, &slack) in slacks.iter().enumerate() {
+            let (Some(&xa), Some(&va)) = (layout.pad_x[k].get(i), layout.pad_v[k].get(i)) else {
+                continue;
+            };
+            let plane = layout.plane(k, i + 1);
+            let normal = v3(x, plane + 3);
+            let closing = normal.dot(&(v3(x, va) - v3(x, plane + 6))).max(0.0);
+            let gap = -normal.dot(&(v3(x, xa) - v3(x, plane)));
+            let (slope, offset) = match x.get(plane + 9..plane + 11) {
+                Some(&[a, b]) => (a, b),
+                _ => continue,
+            };
+            let need = closing * closing - slope * gap - offset;
+            if let Some(s) = x.get_mut(slack) {
+                *s = need.max(0.0);
+            }
+        }
+    }
 }
 
 /// A t-independent interpolation: pads straight to the contact point, the
@@ -131,6 +161,7 @@ pub(crate) fn cold_guess(
             }
         }
     }
+    fit_landing_slacks(&mut x, layout);
     x
 }
 
