@@ -455,7 +455,6 @@ impl Planner {
         let Some(compiled) = self.compiled.as_mut() else {
             return Err(PlannerError::Model("no compiled model".to_owned()));
         };
-        let cold_params = prep.parameters(config, &compiled.layout, input, false);
         let previous = self.previous.as_ref().filter(|_| warm_allowed);
         let (solution, warm) = match previous {
             Some(prev) => {
@@ -482,17 +481,20 @@ impl Planner {
                 let _ = compiled.solver.set_settings(settings);
                 let warm = compiled.solver.solve_from(&mut compiled.nlp, &start);
                 if prev.stored && !warm.status.is_success() {
-                    let cold =
-                        cold_solve(compiled, config, &prep, input, &cold_params, cold_settings)?;
+                    let params = prep.parameters(config, &compiled.layout, input, false);
+                    let cold = cold_solve(compiled, config, &prep, input, &params, cold_settings)?;
                     (cold, false)
                 } else {
                     (warm, true)
                 }
             }
-            None => (
-                cold_solve(compiled, config, &prep, input, &cold_params, cold_settings)?,
-                false,
-            ),
+            None => {
+                // Cold solves plan without the landing cap (see
+                // `PlannerConfig::landing_speed_margin`).
+                let params = prep.parameters(config, &compiled.layout, input, false);
+                let cold = cold_solve(compiled, config, &prep, input, &params, cold_settings)?;
+                (cold, false)
+            }
         };
         let converged = solution.status.is_success();
         let stats = PlanStats {
