@@ -224,6 +224,36 @@ fn aware_matches_velocities_and_plans_lower_peaks_than_agnostic() {
     }
 }
 
+/// `input` moved to `t`: the object predicted there, the pads where `plan` has them.
+fn shifted_input(
+    input: &PlanningInput,
+    predictor: &Predictor,
+    plan: &Plan,
+    t: f64,
+) -> PlanningInput {
+    let state = predictor
+        .predict(input.t0, &input.object_state, &[t])
+        .unwrap_or_else(|e| panic!("{e}"))[0]
+        .state;
+    let arms = plan
+        .arms
+        .iter()
+        .map(|a| {
+            let s = a.sample_at(t).unwrap_or_else(|| panic!("no sample"));
+            ArmStart {
+                position: s.position,
+                velocity: s.velocity,
+            }
+        })
+        .collect();
+    PlanningInput {
+        t0: t,
+        object_state: state,
+        arms,
+        ..input.clone()
+    }
+}
+
 #[test]
 fn warm_replan_after_4_ms_takes_fewer_iterations_than_cold() {
     for input in [swing_input(), flying_input()] {
@@ -237,28 +267,7 @@ fn warm_replan_after_4_ms_takes_fewer_iterations_than_cold() {
             &PredictorSettings::default(),
         )
         .unwrap_or_else(|e| panic!("{e}"));
-        let t1 = input.t0 + 0.004;
-        let state = predictor
-            .predict(input.t0, &input.object_state, &[t1])
-            .unwrap_or_else(|e| panic!("{e}"))[0]
-            .state;
-        let shifted_arms = first
-            .arms
-            .iter()
-            .map(|a| {
-                let s = a.sample_at(t1).unwrap_or_else(|| panic!("no sample"));
-                ArmStart {
-                    position: s.position,
-                    velocity: s.velocity,
-                }
-            })
-            .collect();
-        let next = PlanningInput {
-            t0: t1,
-            object_state: state,
-            arms: shifted_arms,
-            ..input.clone()
-        };
+        let next = shifted_input(&input, &predictor, &first, input.t0 + 0.004);
         let warm = planner.plan(&next).unwrap_or_else(|e| panic!("{e}"));
         let mut cold_planner = Planner::new(PlannerConfig::default(), PlannerVariant::Aware)
             .unwrap_or_else(|e| panic!("{e}"));
@@ -487,27 +496,7 @@ fn replanned_swing(config: &PlannerConfig) -> Plan {
     let mut t = input.t0;
     while t + 0.004 < input.contact_time_guess - 0.05 {
         t += 0.004;
-        let state = predictor
-            .predict(input.t0, &input.object_state, &[t])
-            .unwrap_or_else(|e| panic!("{e}"))[0]
-            .state;
-        let arms = plan
-            .arms
-            .iter()
-            .map(|a| {
-                let s = a.sample_at(t).unwrap_or_else(|| panic!("no sample"));
-                ArmStart {
-                    position: s.position,
-                    velocity: s.velocity,
-                }
-            })
-            .collect();
-        let next = PlanningInput {
-            t0: t,
-            object_state: state,
-            arms,
-            ..input.clone()
-        };
+        let next = shifted_input(&input, &predictor, &plan, t);
         plan = planner.plan(&next).unwrap_or_else(|e| panic!("{e}"));
         assert!(plan.stats.warm && plan.stats.converged, "{:?}", plan.stats);
     }
