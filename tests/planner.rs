@@ -514,3 +514,109 @@ fn warm_replans_land_under_the_closing_speed_cap() {
     assert!(capped <= 1e-4, "{capped}");
     assert!(uncapped > 1e-3, "the cap never binds here: {uncapped}");
 }
+
+/// The thrown box of the `flying` scenario planned from `t0` with the pads at their
+/// start, contacts on its body ±y faces (those facing the arms at contact, 0.65 s).
+fn thrown_box_input(t0: f64) -> PlanningInput {
+    let setup = impact_catching::scenario::Scenario::Flying.nominal();
+    let init = &setup.init;
+    let predictor = Predictor::new(&init.body, &init.environment, &PredictorSettings::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let start = predictor
+        .predict(0.0, &init.object_state, &[t0])
+        .unwrap_or_else(|e| panic!("{e}"));
+    PlanningInput {
+        t0,
+        object_state: start[0].state,
+        body: init.body.clone(),
+        environment: init.environment,
+        contacts: vec![
+            ContactChoice {
+                point_body: Vector3::new(0.0, -0.2, 0.0),
+                normal_body: Vector3::y(),
+            },
+            ContactChoice {
+                point_body: Vector3::new(0.0, 0.2, 0.0),
+                normal_body: -Vector3::y(),
+            },
+        ],
+        arms: init
+            .pads
+            .iter()
+            .map(|p| ArmStart {
+                position: p.position,
+                velocity: p.velocity,
+            })
+            .collect(),
+        contact_time_guess: 0.65,
+    }
+}
+
+/// The deepest overlap (m) of a pad sphere with the object at the approach knots
+/// before contact, from the plan's own object states (negative: clear by that much).
+fn approach_overlap(plan: &Plan, input: &PlanningInput, config: &PlannerConfig) -> f64 {
+    let half = input.body.dimensions * 0.5;
+    let mut worst = f64::NEG_INFINITY;
+    for knot in plan.object.iter().take(config.free_intervals).skip(1) {
+        for arm in &plan.arms {
+            let pad = arm.sample_at(knot.t).unwrap_or_else(|| panic!("no sample"));
+            let s = &knot.state;
+            let b = s.orientation.inverse() * (pad.position - s.position);
+            let outside = b.abs() - half;
+            let distance = if outside.max() <= 0.0 {
+                outside.max()
+            } else {
+                outside.map(|d| d.max(0.0)).norm()
+            };
+            worst = worst.max(config.pad_radius - distance);
+        }
+    }
+    worst
+}
+
+/// Warm re-plans every 4 ms of the thrown box from 0.3 s until 0.1 s before contact,
+/// each from the previous plan's pad state; the deepest overlap over all of them.
+fn replanned_throw_overlap(config: &PlannerConfig) -> f64 {
+    let input = thrown_box_input(0.3);
+    let mut planner =
+        Planner::new(config.clone(), PlannerVariant::Aware).unwrap_or_else(|e| panic!("{e}"));
+    let mut plan = planner.plan(&input).unwrap_or_else(|e| panic!("{e}"));
+    let predictor = Predictor::new(
+        &input.body,
+        &input.environment,
+        &PredictorSettings::default(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let mut worst = approach_overlap(&plan, &input, config);
+    let mut t = input.t0;
+    while t + 0.004 < input.contact_time_guess - 0.1 {
+        t += 0.004;
+        let next = shifted_input(&input, &predictor, &plan, t);
+        let replan = planner.plan(&next).unwrap_or_else(|e| panic!("{e}"));
+        if replan.stats.converged {
+            plan = replan;
+            worst = worst.max(approach_overlap(&plan, &next, config));
+        }
+    }
+    worst
+}
+
+#[test]
+fn approach_keeps_the_pads_out_of_a_thrown_box() {
+    let mut config = PlannerConfig::default();
+    config.max_pad_speed = 2.0;
+    config.pad_radius = 0.04; // the world's
+    let kept_out = replanned_throw_overlap(&config);
+    config.avoid_object = false;
+    let free = replanned_throw_overlap(&config);
+    println!(
+        "deepest pad overlap with the box: {kept_out:.4} m with avoidance, {free:.4} m without"
+    );
+    // The rounded box lets a pad graze an edge or corner by up to 0.47 ρ (formulation).
+    let allowed = 0.47 * config.pad_radius;
+    assert!(kept_out <= allowed + 1e-4, "{kept_out}");
+    assert!(
+        free > allowed + 5e-3,
+        "without avoidance no pad goes deeper: {free}"
+    );
+}

@@ -101,6 +101,12 @@ pub struct PlannerConfig {
     /// object cannot reach the pads, and the infinite plane of a yawed or tumbling
     /// face would wrongly exclude them.
     pub approach_guard_distance: f64,
+    /// Whether the pads keep out of the object during the approach (both variants):
+    /// at every approach knot before contact the pad centre lies outside the
+    /// predicted box grown by the pad radius (a smooth rounded box, `‖b/h‖₁₀ ≥ 1`).
+    /// Default true: without it a plan toward a fast object (the flying box at
+    /// 5 m/s) routed a pad under the box, which then landed on it.
+    pub avoid_object: bool,
     /// Stiffness commanded in the approach (N/m). Default 3000: the pads must track a
     /// fast approach (tracking errors scale with 1/K), and the impact peak is set by
     /// the pad's own stiffness (`pad_stiffness`), not by this. The aware variant
@@ -226,6 +232,7 @@ impl Default for PlannerConfig {
             landing_speed_margin: 0.12,
             w_landing: 1e3,
             approach_guard_distance: 0.3,
+            avoid_object: true,
             approach_stiffness: 3000.0,
             hold_stiffness: 3000.0,
             hold_ramp_time: 0.1,

@@ -320,6 +320,27 @@ pub(crate) fn build(
     })
 }
 
+/// Exponent `p` of the rounded box the pads keep out of, `‖b/h‖_p ≥ 1`: smooth, exact
+/// at the face centres, and rounding the edges and corners of the box grown by the
+/// pad radius `ρ` so that a pad may overlap an edge or a corner of the paper's box
+/// (with ρ = 4 cm) by at most 0.47 ρ. The norm form (not `Σ (b/h)^p`) keeps
+/// the row well scaled far from the object.
+const CLEARANCE_EXPONENT: i32 = 10;
+
+/// `‖b/h‖_p − 1 + offset` for pad centre `x` at approach knot `n`, with `b` the
+/// centre in the object's predicted body frame and `h` the half-extents grown by
+/// the pad radius: non-negative when the pad is clear of the object.
+pub(crate) fn clearance<T: Scalar>(sym: &Symbols<'_, T>, x: &V3<T>, n: usize) -> T {
+    let at = sym.layout.obstacle(n);
+    let centre = sym.v3(at);
+    let rot: M3<T> = std::array::from_fn(|i| std::array::from_fn(|j| sym.at(at + 3 + 3 * i + j)));
+    let b = mat_t_vec(&rot, &sub(x, &centre));
+    let h = sym.par3(param::HALF_EXTENTS);
+    let p = CLEARANCE_EXPONENT;
+    let sum = (b[0] / h[0]).powi(p) + (b[1] / h[1]).powi(p) + (b[2] / h[2]).powi(p);
+    sum.powf(1.0 / f64::from(p)) - T::from_f64(1.0) + sym.at(at + 12)
+}
+
 fn add_constraints<'g>(
     rows: &mut Rows<'_, 'g>,
     sym: &Symbols<'_, S<'g>>,
@@ -387,6 +408,7 @@ fn add_constraints<'g>(
             }
             let d = sub(&x, &centre);
             rows.leq0(&format!("pad{k} workspace n={n}"), &[norm2(&d) - rw2])?;
+            rows.geq0(&format!("pad{k} clear n={n}"), &[clearance(sym, &x, n)])?;
         }
         for j in 1..=l.nc {
             let d = sub(&sym.pad(k, j).0, &centre);

@@ -38,6 +38,8 @@ pub(crate) struct Prepared {
     pub tension: f64,
     /// Object velocity at the end of the catch (world, m/s).
     pub final_velocity: Vector3<f64>,
+    /// Half-extents of the object's box grown by the pad radius (body, m).
+    pub clearance_box: Vector3<f64>,
 }
 
 fn finite3(v: &Vector3<f64>) -> bool {
@@ -245,11 +247,16 @@ pub(crate) fn prepare(
         contacts,
         tension,
         final_velocity,
+        clearance_box: body.dimensions * 0.5 + Vector3::repeat(config.pad_radius),
     })
 }
 
 /// How far inside the object an inactive approach plane is moved (m).
 const INACTIVE_PLANE_DEPTH: f64 = 10.0;
+
+/// Clearance offset of an approach knot where the object is no obstacle: the
+/// constraint `‖b/h‖₆ − 1 + offset ≥ 0` cannot bind.
+const OPEN_CLEARANCE: f64 = 10.0;
 
 /// Closing-speed cap where the landing does not apply (m/s): never binds.
 const OPEN_CLOSING_SPEED: f64 = 100.0;
@@ -333,6 +340,24 @@ impl Prepared {
             }
         }
         put(param::FINAL_VEL, self.final_velocity.as_slice());
+        put(param::HALF_EXTENTS, self.clearance_box.as_slice());
+        for n in 1..layout.nf {
+            let Some(s) = self.approach.get(n) else {
+                continue;
+            };
+            let at = layout.obstacle(n) - layout.params;
+            put(at, s.position.as_slice());
+            let r = s.orientation.to_rotation_matrix().into_inner();
+            for i in 0..3 {
+                put(at + 3 + 3 * i, r.row(i).transpose().as_slice());
+            }
+            let offset = if config.avoid_object {
+                0.0
+            } else {
+                OPEN_CLEARANCE
+            };
+            put(at + 12, &[offset]);
+        }
         if let Some(slot) = p.get_mut(param::DT_FREE) {
             *slot = self.dt_free;
         }

@@ -44,13 +44,20 @@ pub(crate) mod param {
     /// Object velocity at the last contact knot, world (3): zero, or the
     /// belt's velocity on the conveyor (the catch moves with the belt).
     pub const FINAL_VEL: usize = TENSION + 1;
+    /// The object's half-extents grown by the pad radius, body (3): the box every
+    /// pad centre stays out of during the approach.
+    pub const HALF_EXTENTS: usize = FINAL_VEL + 3;
     /// First face plane of the approach: per arm and approach knot, the
     /// predicted pad-centre point, the inward world normal, the velocity of that
     /// point and the landing cap on the pad's closing speed ([`PLANE_LEN`] each).
-    pub const PLANES: usize = FINAL_VEL + 3;
+    pub const PLANES: usize = HALF_EXTENTS + 3;
     /// Entries per approach plane: point (3), normal (3), point velocity (3),
     /// landing cap slope and offset (2).
     pub const PLANE_LEN: usize = 11;
+    /// Entries per approach knot of the predicted object pose: CoM (3), rotation
+    /// row-major (9), and the clearance offset (1; 0 where the object is an
+    /// obstacle, large where it is not).
+    pub const OBSTACLE_LEN: usize = 13;
 }
 
 /// Offsets of the variable groups (entries of `x`).
@@ -190,7 +197,7 @@ impl Layout {
                 }
             }
         }
-        let param_len = param::PLANES + 2 * (nf - 1) * param::PLANE_LEN;
+        let param_len = param::PLANES + (nf - 1) * (2 * param::PLANE_LEN + param::OBSTACLE_LEN);
         let params = a.take("params".to_owned(), param_len, 0.0, 0.0);
         Self {
             n: a.n,
@@ -231,6 +238,14 @@ impl Layout {
     /// Offset of the face plane of arm `k` at approach knot `n` (`1..nf`).
     pub fn plane(&self, k: usize, n: usize) -> usize {
         self.params + param::PLANES + (k * (self.nf - 1) + (n - 1)) * param::PLANE_LEN
+    }
+
+    /// Offset of the predicted object pose at approach knot `n` (`1..nf`).
+    pub fn obstacle(&self, n: usize) -> usize {
+        self.params
+            + param::PLANES
+            + 2 * (self.nf - 1) * param::PLANE_LEN
+            + (n - 1) * param::OBSTACLE_LEN
     }
 
     /// Offset of arm `k`'s parameter block.
