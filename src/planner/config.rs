@@ -104,8 +104,10 @@ pub struct PlannerConfig {
     /// Whether the pads keep out of the object during the approach (both variants):
     /// at every approach knot before contact the pad centre lies outside the
     /// predicted box grown by the pad radius (a smooth rounded box, `‖b/h‖₁₀ ≥ 1`).
-    /// Default true: without it a plan toward a fast object (the flying box at
-    /// 5 m/s) routed a pad under the box, which then landed on it.
+    /// Default true: without it, re-plans toward the flying box (5 m/s) routed a pad
+    /// through the box's path. Checked at the knots only (2.6 % more instructions per
+    /// re-plan; the interval midpoints as well cost 17 % more): between two knots a
+    /// fast object can still sweep over a pad.
     pub avoid_object: bool,
     /// Stiffness commanded in the approach (N/m). Default 3000: the pads must track a
     /// fast approach (tracking errors scale with 1/K), and the impact peak is set by
