@@ -59,6 +59,9 @@ fn summarise(trials: &[Trial]) -> VariantSummary {
     }
 }
 
+/// What `--help` prints.
+const USAGE: &str = "usage: cargo run --release --example ablation -- [--scenario conveyor|swing|tumble|flying]\n    [--trials N] [--threads N] [--out DIR] [--planner-config FILE] [--only aware|agnostic]\ndefaults: swing, 10 trials, 2 threads, both planners, out target/figures/ablation";
+
 fn main() -> Result<()> {
     let mut scenario = Scenario::Swing;
     let mut trials = 10usize;
@@ -90,7 +93,11 @@ fn main() -> Result<()> {
                     other => bail!("--only must be aware or agnostic, got {other}"),
                 })
             }
-            other => bail!("unknown argument {other}"),
+            "-h" | "--help" => {
+                println!("{USAGE}");
+                std::process::exit(0);
+            }
+            other => bail!("unknown argument {other} (see --help)"),
         }
     }
     let variants = [PlannerVariant::Aware, PlannerVariant::Agnostic];

@@ -30,6 +30,9 @@ use impact_catching::scenario::Scenario;
 use impact_catching::world::LogSample;
 use plotters::prelude::*;
 
+/// What `--help` prints.
+const USAGE: &str = "usage: cargo run --release --example catch -- [--scenario conveyor|swing|tumble|flying]\n    [--planner aware|agnostic] [--seed N] [--randomise] [--log]\n    [--planner-config FILE] [--out DIR]\ndefaults: swing, aware, seed 1, nominal start, out target/figures/catch";
+
 struct Args {
     scenario: Scenario,
     planner: PlannerVariant,
@@ -69,7 +72,11 @@ fn parse_args() -> Result<Args> {
             "--log" => a.log = true,
             "--planner-config" => a.planner_config = Some(value()?.into()),
             "--out" => a.out = value()?.into(),
-            other => bail!("unknown argument {other}"),
+            "-h" | "--help" => {
+                println!("{USAGE}");
+                std::process::exit(0);
+            }
+            other => bail!("unknown argument {other} (see --help)"),
         }
     }
     Ok(a)

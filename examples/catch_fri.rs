@@ -222,6 +222,9 @@ impl JointLink for FriLink {
     }
 }
 
+/// What `--help` prints.
+const USAGE: &str = "usage: cargo run --release --example catch_fri -- [--scenario conveyor|swing|tumble|flying]\n    [--planner aware|agnostic] [--seed N] [--period-ms P] [--no-feedforward] [--out DIR]\ndefaults: swing, aware, seed 1, FRI period 2 ms, out target/figures/catch_fri";
+
 fn main() -> Result<()> {
     let mut scenario = Scenario::Swing;
     let mut planner = PlannerVariant::Aware;
@@ -245,7 +248,11 @@ fn main() -> Result<()> {
             "--period-ms" => period_ms = value()?.parse()?,
             "--no-feedforward" => feedforward = false,
             "--out" => out = value()?.into(),
-            other => bail!("unknown argument {other}"),
+            "-h" | "--help" => {
+                println!("{USAGE}");
+                std::process::exit(0);
+            }
+            other => bail!("unknown argument {other} (see --help)"),
         }
     }
     if !(1..=5).contains(&period_ms) {

@@ -168,6 +168,9 @@ fn run_case(variant: Variant, scenario: Scenario, repeats: usize) -> Result<serd
     }))
 }
 
+/// What `--help` prints.
+const USAGE: &str = "usage: cargo run --release --example mmto_reference -- [--out DIR] [--repeats N]\ndefaults: out target/figures/mmto_reference, 20 repeats per timing";
+
 fn main() -> Result<()> {
     let mut out = PathBuf::from("target/figures/mmto_reference");
     let mut repeats = 20;
@@ -176,7 +179,11 @@ fn main() -> Result<()> {
         match arg.as_str() {
             "--out" => out = PathBuf::from(args.next().context("--out needs a directory")?),
             "--repeats" => repeats = args.next().context("--repeats needs N")?.parse()?,
-            other => bail!("unknown argument `{other}` (use --out DIR, --repeats N)"),
+            "-h" | "--help" => {
+                println!("{USAGE}");
+                std::process::exit(0);
+            }
+            other => bail!("unknown argument `{other}` (see --help)"),
         }
     }
     let mut cases = serde_json::Map::new();
