@@ -45,6 +45,28 @@ fn nominal_conveyor_box_is_caught_by_the_aware_planner() {
     assert_caught(&catch(Scenario::Conveyor));
 }
 
+/// Randomised swing 73 of `ablation` (seed 1073): the pads cannot follow the box, which
+/// slides along them; with the planned squeeze alone (10-30 N) a pad ran off its face
+/// and the box bounced back into it at 1.4 kN, with the slip squeeze it is caught.
+#[test]
+#[ignore = "slow in debug: two full catches with warm re-plans; run with --release --ignored"]
+fn slip_squeeze_keeps_a_sliding_swing_between_the_pads() {
+    let setup = Scenario::Swing.randomised(1073);
+    let run = |settings: SystemSettings| {
+        CatchingSystem::new(&setup, PlannerVariant::Aware, 1073, settings)
+            .and_then(CatchingSystem::run)
+            .unwrap_or_else(|e| panic!("{e}"))
+    };
+    assert_caught(&run(SystemSettings::default()));
+    let mut settings = SystemSettings::default();
+    settings.slip_squeeze_gain_ns_m = 0.0;
+    let without = run(settings);
+    assert!(
+        !without.report.caught,
+        "caught without the slip squeeze too"
+    );
+}
+
 /// The first 0.15 s of the swing catch: the first plan is made after 0.1 s of data
 /// and followed; the report and the command file are complete.
 #[test]

@@ -192,6 +192,20 @@ pub fn setpoint_from_sample(
     })
 }
 
+/// How the controller changes one arm's in-contact plan samples
+/// ([`DualArmController::tick_following`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ContactAdjustment {
+    /// Added to the planned pad position (world, m): e.g. the normal part of the
+    /// object's deviation from its planned pose at the contact point.
+    pub offset: Vector3<f64>,
+    /// Added to the planned force on the object (world, N): e.g. extra squeeze.
+    pub extra_force: Vector3<f64>,
+    /// Lower bound on the commanded stiffness per world axis (N/m), so that extra
+    /// force does not need a set point far inside the object.
+    pub min_stiffness: Vector3<f64>,
+}
+
 /// One arm's command of a tick.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ArmCommand {
@@ -337,9 +351,9 @@ impl DualArmController {
     }
 
     /// As [`Self::tick`], with each arm's in-contact samples (soft and stiff modes)
-    /// moved by `offsets[k]` (world, m): the normal part of the object's deviation from
-    /// its planned pose at the contact point, so that the pads keep squeezing where the
-    /// contact faces really are while still resisting the object's tangential motion.
+    /// changed by `adjust[k]` (see [`ContactAdjustment`]), so that the pads keep
+    /// squeezing where the contact faces really are and press harder while the object
+    /// slides.
     ///
     /// # Errors
     /// As [`Self::tick`].
@@ -347,12 +361,15 @@ impl DualArmController {
         &mut self,
         plan: &Plan,
         t: f64,
-        offsets: Option<&[Vector3<f64>; 2]>,
+        adjust: Option<&[ContactAdjustment; 2]>,
     ) -> Result<ControlTick> {
         let dt = self.settings.dt_s;
         let follow = |mut s: PlanSample, k: usize| {
-            if let (Some(o), true) = (offsets, s.mode != ContactMode::Free) {
-                s.position += o[k];
+            if let (Some(a), true) = (adjust, s.mode != ContactMode::Free) {
+                let a = &a[k];
+                s.position += a.offset;
+                s.force += a.extra_force;
+                s.stiffness = s.stiffness.sup(&a.min_stiffness);
             }
             s
         };
@@ -599,5 +616,61 @@ mod tests {
         assert!(controller
             .set_joints([JointVector::repeat(f64::NAN); 2])
             .is_err());
+    }
+
+    #[test]
+    fn contact_adjustment_adds_force_and_stiffness_in_contact_only() {
+        let layout = RobotLayout::default();
+        let at_rest = |mode: ContactMode, p: Vector3<f64>| PlanSample {
+            mode,
+            position: p,
+            velocity: Vector3::zeros(),
+            acceleration: Vector3::zeros(),
+            ..sample(0.0)
+        };
+        let plan_in = |mode: ContactMode| Plan {
+            contact_time: 0.0,
+            arms: layout
+                .pad_start
+                .iter()
+                .map(|p| ArmPlan {
+                    contact_point_body: Vector3::zeros(),
+                    contact_normal_body: Vector3::x(),
+                    samples: vec![at_rest(mode, *p)],
+                })
+                .collect(),
+            object: Vec::new(),
+            stats: Default::default(),
+        };
+        let adjust = [ContactAdjustment {
+            offset: Vector3::new(0.0, 0.0, 0.01),
+            extra_force: Vector3::new(-100.0, 0.0, 0.0),
+            min_stiffness: Vector3::new(2000.0, 0.0, 0.0),
+        }; 2];
+        let setpoint = |plan: &Plan, adjust: Option<&[ContactAdjustment; 2]>| {
+            let mut c = DualArmController::new(&layout, ControlSettings::default())
+                .unwrap_or_else(|e| panic!("{e}"));
+            let tick = c
+                .tick_following(plan, 0.0, adjust)
+                .unwrap_or_else(|e| panic!("{e}"));
+            tick.arms[0].setpoint
+        };
+        let soft = plan_in(ContactMode::Soft);
+        let plain = setpoint(&soft, None);
+        let pressed = setpoint(&soft, Some(&adjust));
+        // Plan: K 1000, F (−20, 0, 10) → x_d − x = (−0.02, 0, 0.01).
+        let p = layout.pad_start[0];
+        assert!((plain.position - (p + Vector3::new(-0.02, 0.0, 0.01))).norm() < 1e-9);
+        // Adjusted: K_x 2000, F_x −120 → −0.06; z moved by the offset.
+        assert_eq!(pressed.stiffness, Vector3::new(2000.0, 1000.0, 1000.0));
+        let expected = p + Vector3::new(0.0, 0.0, 0.01) + Vector3::new(-0.06, 0.0, 0.01);
+        assert!(
+            (pressed.position - expected).norm() < 1e-9,
+            "{}",
+            pressed.position
+        );
+        // Free-mode samples are left alone.
+        let free = plan_in(ContactMode::Free);
+        assert_eq!(setpoint(&free, Some(&adjust)), setpoint(&free, None));
     }
 }

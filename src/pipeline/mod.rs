@@ -42,8 +42,8 @@ pub mod timeline;
 mod worker;
 
 pub use control::{
-    setpoint_from_sample, ArmCommand, CartesianSetpoint, ControlSettings, ControlTick,
-    DualArmController,
+    setpoint_from_sample, ArmCommand, CartesianSetpoint, ContactAdjustment, ControlSettings,
+    ControlTick, DualArmController,
 };
 pub use error::{PipelineError, Result};
 pub use layout::RobotLayout;

@@ -25,7 +25,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::control::{ControlSettings, ControlTick, DualArmController};
+use super::control::{ContactAdjustment, ControlSettings, ControlTick, DualArmController};
 use super::error::{PipelineError, Result};
 use super::layout::{RobotLayout, JOINT2_HEIGHT_M};
 use super::perception::{Perception, PerceptionSettings, PerceptionTimings};
@@ -58,6 +58,21 @@ pub struct SystemSettings {
     pub object_feedback: bool,
     /// Stiffness holding the pads before the first plan (N/m). Default 2000.
     pub hold_stiffness_n_m: f64,
+    /// Extra squeeze per m/s of slip while in contact (N·s/m, ≥ 0): the plan assumes the
+    /// pads move with the object from first contact, but they cannot follow a 1.9 m/s
+    /// swing, so the object slides along the pads; each pad then presses harder, by
+    /// this gain times the estimated tangential speed of its contact point relative to
+    /// it, so that friction stops the slide before the pad runs off the face. Default
+    /// 50. 0 disables it.
+    pub slip_squeeze_gain_ns_m: f64,
+    /// Cap of that extra squeeze per pad (N, ≥ 0). Default 150.
+    pub slip_squeeze_max_n: f64,
+    /// While squeezing extra, the stiffness along the contact normal is at least this
+    /// (N/m, on each world axis weighted by `n_axis²`), so that the extra force does not
+    /// need a set point far inside the object: the aware plan's soft mode can be as
+    /// compliant as 300 N/m, where 150 N would take a set point 0.5 m deep that the
+    /// joint-speed limits reach only slowly. Default 2000.
+    pub slip_squeeze_stiffness_n_m: f64,
     /// Before the run, plan the scenario's *nominal* throw (from
     /// [`crate::scenario::Scenario::nominal`], predicted to the end of the first
     /// `min_data_s` of data, with the pads at their start) and keep that solution as
@@ -95,6 +110,9 @@ impl Default for SystemSettings {
             duration_s: None,
             object_feedback: true,
             hold_stiffness_n_m: 2000.0,
+            slip_squeeze_gain_ns_m: 50.0,
+            slip_squeeze_max_n: 150.0,
+            slip_squeeze_stiffness_n_m: 2000.0,
             stored_guess: true,
             background_planning: false,
             perception: PerceptionSettings::default(),
@@ -124,6 +142,18 @@ impl SystemSettings {
         if let Some(d) = self.duration_s {
             if !(d.is_finite() && d > 0.0) {
                 return Err(PipelineError::setting("duration_s", "must be positive"));
+            }
+        }
+        for (name, v) in [
+            ("slip_squeeze_gain_ns_m", self.slip_squeeze_gain_ns_m),
+            ("slip_squeeze_max_n", self.slip_squeeze_max_n),
+            (
+                "slip_squeeze_stiffness_n_m",
+                self.slip_squeeze_stiffness_n_m,
+            ),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(PipelineError::setting(name, "must be finite and >= 0"));
             }
         }
         if !(self.hold_stiffness_n_m.is_finite() && self.hold_stiffness_n_m > 0.0) {
@@ -496,7 +526,7 @@ impl<L: JointLink> CatchingSystem<L> {
         let tick = match &self.plan {
             Some(plan) => {
                 let offsets = if self.in_contact && self.settings.object_feedback {
-                    self.contact_offsets(plan, t)
+                    self.contact_adjustments(plan, t)
                 } else {
                     None
                 };
@@ -566,20 +596,53 @@ impl<L: JointLink> CatchingSystem<L> {
     /// of its contact point from the plan's object pose at `t` to the estimated one
     /// (the newest estimate), times [`FOLLOW_GAIN`]; `None` without an estimate or
     /// planned object samples.
-    fn contact_offsets(&self, plan: &Plan, t: f64) -> Option<[Vector3<f64>; 2]> {
+    fn contact_adjustments(&self, plan: &Plan, t: f64) -> Option<[ContactAdjustment; 2]> {
         let estimate = self.perception.estimate()?;
         let planned = plan.object_pose_at(t)?;
         let s = &estimate.state;
         let measured = Isometry3::from_parts(Translation3::from(s.position), s.orientation);
-        let mut offsets = [Vector3::zeros(); 2];
-        for (k, offset) in offsets.iter_mut().enumerate() {
+        let mut adjust = [ContactAdjustment::default(); 2];
+        for (k, adjust) in adjust.iter_mut().enumerate() {
             let arm = plan.arms.get(k)?;
             let point = nalgebra::Point3::from(arm.contact_point_body);
             let delta = measured.transform_point(&point) - planned.transform_point(&point);
             let normal = planned.rotation * arm.contact_normal_body;
-            *offset = normal * (normal.dot(&delta) * FOLLOW_GAIN);
+            adjust.offset = normal * (normal.dot(&delta) * FOLLOW_GAIN);
+            let squeeze = self.slip_squeeze(k, &measured, &point, &normal);
+            if squeeze > 0.0 {
+                adjust.extra_force = normal * squeeze;
+                adjust.min_stiffness =
+                    normal.component_mul(&normal) * self.settings.slip_squeeze_stiffness_n_m;
+            }
         }
-        Some(offsets)
+        Some(adjust)
+    }
+
+    /// The extra squeeze of pad `k` (N, [`SystemSettings::slip_squeeze_gain_ns_m`]):
+    /// gain times the estimated tangential speed of its contact point relative to it,
+    /// capped.
+    fn slip_squeeze(
+        &self,
+        k: usize,
+        measured: &Isometry3<f64>,
+        point_body: &nalgebra::Point3<f64>,
+        normal: &Vector3<f64>,
+    ) -> f64 {
+        let gain = self.settings.slip_squeeze_gain_ns_m;
+        let (Some(estimate), Ok(pad)) = (self.perception.estimate(), self.world.pad_state(k))
+        else {
+            return 0.0;
+        };
+        let s = &estimate.state;
+        let arm = measured.transform_point(point_body).coords - s.position;
+        let slip = s.linear_velocity + s.angular_velocity.cross(&arm) - pad.velocity;
+        let tangential = slip - normal * normal.dot(&slip);
+        let force = (gain * tangential.norm()).min(self.settings.slip_squeeze_max_n);
+        if force.is_finite() {
+            force
+        } else {
+            0.0
+        }
     }
 
     /// Observes, and plans or re-plans when due.
