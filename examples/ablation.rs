@@ -6,7 +6,7 @@
 //!
 //! ```text
 //! cargo run --release --example ablation -- [--scenario conveyor|swing|tumble|flying]
-//!     [--trials N] [--threads N] [--out DIR] [--planner-config FILE]
+//!     [--trials N] [--threads N] [--out DIR] [--settings FILE] [--planner-config FILE]
 //!     [--only aware|agnostic]
 //! ```
 //! Defaults: `swing`, 10 trials, 2 threads (runs are independent and spread over the
@@ -15,8 +15,9 @@
 //! (`{"trials", "aware": {"success_rate", "median_peak_force_n"}, "agnostic": {...}}`,
 //! the peak force of a trial being the larger of the two arms' peaks) and
 //! `ablation.svg` (peak force per trial for both planners, caught filled, missed hollow).
-//! `--planner-config` reads a JSON `PlannerConfig` (missing fields take their defaults)
-//! used by both planners; `--only` runs one planner (for tuning; the other's summary is
+//! `--settings` reads a JSON `SystemSettings` (missing top-level fields take their
+//! defaults), `--planner-config` a JSON `PlannerConfig` (missing fields take their
+//! defaults) that replaces the settings' planner; both apply to both planners; `--only` runs one planner (for tuning; the other's summary is
 //! then empty).
 
 use std::path::{Path, PathBuf};
@@ -60,7 +61,7 @@ fn summarise(trials: &[Trial]) -> VariantSummary {
 }
 
 /// What `--help` prints.
-const USAGE: &str = "usage: cargo run --release --example ablation -- [--scenario conveyor|swing|tumble|flying]\n    [--trials N] [--threads N] [--out DIR] [--planner-config FILE] [--only aware|agnostic]\ndefaults: swing, 10 trials, 2 threads, both planners, out target/figures/ablation";
+const USAGE: &str = "usage: cargo run --release --example ablation -- [--scenario conveyor|swing|tumble|flying]\n    [--trials N] [--threads N] [--out DIR] [--settings FILE] [--planner-config FILE]\n    [--only aware|agnostic]\ndefaults: swing, 10 trials, 2 threads, both planners, out target/figures/ablation";
 
 fn main() -> Result<()> {
     let mut scenario = Scenario::Swing;
@@ -68,6 +69,7 @@ fn main() -> Result<()> {
     let mut threads = 2usize;
     let mut out = PathBuf::from("target/figures/ablation");
     let mut settings = SystemSettings::default();
+    let mut planner: Option<PlannerConfig> = None;
     let mut only: Option<usize> = None;
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
@@ -83,8 +85,17 @@ fn main() -> Result<()> {
                 let path = PathBuf::from(value()?);
                 let text = std::fs::read_to_string(&path)
                     .with_context(|| format!("reading {}", path.display()))?;
-                settings.planner = serde_json::from_str::<PlannerConfig>(&text)
-                    .with_context(|| format!("parsing {}", path.display()))?;
+                planner = Some(
+                    serde_json::from_str::<PlannerConfig>(&text)
+                        .with_context(|| format!("parsing {}", path.display()))?,
+                );
+            }
+            "--settings" => {
+                let path = PathBuf::from(value()?);
+                let text = std::fs::read_to_string(&path)
+                    .with_context(|| format!("reading {}", path.display()))?;
+                settings = serde_json::from_str::<SystemSettings>(&text)
+                    .with_context(|| format!("parsing {} as SystemSettings", path.display()))?;
             }
             "--only" => {
                 only = Some(match value()?.as_str() {
@@ -99,6 +110,9 @@ fn main() -> Result<()> {
             }
             other => bail!("unknown argument {other} (see --help)"),
         }
+    }
+    if let Some(planner) = planner {
+        settings.planner = planner;
     }
     let variants = [PlannerVariant::Aware, PlannerVariant::Agnostic];
     // Every (trial, variant) run is independent: spread them over `threads`.

@@ -7,7 +7,7 @@
 //! ```text
 //! cargo run --release --example catch -- [--scenario conveyor|swing|tumble|flying]
 //!     [--planner aware|agnostic] [--seed N] [--randomise] [--log]
-//!     [--planner-config FILE] [--out DIR]
+//!     [--settings FILE] [--planner-config FILE] [--out DIR]
 //! ```
 //! Defaults: `swing`, `aware`, seed 1, nominal initial conditions (issue #9 asks for
 //! `flying` as the default; the flying box is not caught yet, see the README),
@@ -17,9 +17,10 @@
 //! paths, top and side views), `forces.svg` (normal contact forces per arm) and
 //! `stiffness.svg` (commanded stiffness per arm); with `--log`, also `world_log.json`
 //! (the judge's log: object state, pad states, contact forces, set points, stiffness).
-//! `--planner-config FILE` reads the planner's settings from JSON (a `PlannerConfig`;
-//! missing fields keep their defaults; bases, workspace and pad radius are still aligned
-//! with the world).
+//! `--settings FILE` reads the whole system's settings from JSON (a `SystemSettings`;
+//! missing top-level fields keep their defaults), `--planner-config FILE` the planner's
+//! (a `PlannerConfig`, replacing the settings' planner; missing fields keep their
+//! defaults; bases, workspace and pad radius are still aligned with the world).
 
 use std::path::{Path, PathBuf};
 
@@ -31,7 +32,7 @@ use impact_catching::world::LogSample;
 use plotters::prelude::*;
 
 /// What `--help` prints.
-const USAGE: &str = "usage: cargo run --release --example catch -- [--scenario conveyor|swing|tumble|flying]\n    [--planner aware|agnostic] [--seed N] [--randomise] [--log]\n    [--planner-config FILE] [--out DIR]\ndefaults: swing, aware, seed 1, nominal start, out target/figures/catch";
+const USAGE: &str = "usage: cargo run --release --example catch -- [--scenario conveyor|swing|tumble|flying]\n    [--planner aware|agnostic] [--seed N] [--randomise] [--log]\n    [--settings FILE] [--planner-config FILE] [--out DIR]\ndefaults: swing, aware, seed 1, nominal start, out target/figures/catch";
 
 struct Args {
     scenario: Scenario,
@@ -40,6 +41,7 @@ struct Args {
     randomise: bool,
     log: bool,
     planner_config: Option<PathBuf>,
+    settings: Option<PathBuf>,
     out: PathBuf,
 }
 
@@ -51,6 +53,7 @@ fn parse_args() -> Result<Args> {
         randomise: false,
         log: false,
         planner_config: None,
+        settings: None,
         out: PathBuf::from("target/figures/catch"),
     };
     let mut it = std::env::args().skip(1);
@@ -71,6 +74,7 @@ fn parse_args() -> Result<Args> {
             "--randomise" => a.randomise = true,
             "--log" => a.log = true,
             "--planner-config" => a.planner_config = Some(value()?.into()),
+            "--settings" => a.settings = Some(value()?.into()),
             "--out" => a.out = value()?.into(),
             "-h" | "--help" => {
                 println!("{USAGE}");
@@ -94,6 +98,12 @@ fn main() -> Result<()> {
         args.scenario.nominal()
     };
     let mut settings = SystemSettings::default();
+    if let Some(path) = &args.settings {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        settings = serde_json::from_str(&text)
+            .with_context(|| format!("parsing {} as SystemSettings", path.display()))?;
+    }
     if let Some(path) = &args.planner_config {
         let text =
             std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;

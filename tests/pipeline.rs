@@ -6,7 +6,7 @@ use estimation::{
 };
 use impact_catching::pipeline::{
     setpoint_from_sample, ControlSettings, DualArmController, Perception, PerceptionSettings,
-    RobotLayout,
+    RobotLayout, SystemSettings,
 };
 use impact_catching::plan::{ArmPlan, ArmStart, ContactMode, Plan, PlanSample, PlanStats};
 use nalgebra::{Point3, UnitQuaternion, Vector3};
@@ -320,7 +320,7 @@ impl impact_catching::pipeline::JointLink for PacedLink {
 
 #[test]
 fn background_planning_never_blocks_a_tick_and_its_plans_take_over() {
-    use impact_catching::pipeline::{CatchingSystem, SystemSettings};
+    use impact_catching::pipeline::CatchingSystem;
     use impact_catching::planner::PlannerVariant;
     use impact_catching::scenario::Scenario;
     let setup = Scenario::Conveyor.nominal();
@@ -361,4 +361,20 @@ fn background_planning_never_blocks_a_tick_and_its_plans_take_over() {
         first.t,
         run.timeline.plans.len()
     );
+}
+
+#[test]
+fn system_settings_read_from_partial_json_and_are_checked() {
+    let parsed: SystemSettings = serde_json::from_str(r#"{"slip_squeeze_gain_ns_m": 0.0}"#)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut expected = SystemSettings::default();
+    expected.slip_squeeze_gain_ns_m = 0.0;
+    assert_eq!(parsed, expected);
+    assert!(parsed.validate().is_ok());
+    let mut bad = SystemSettings::default();
+    bad.slip_squeeze_max_n = f64::NAN;
+    assert!(bad.validate().is_err());
+    bad = SystemSettings::default();
+    bad.slip_squeeze_stiffness_n_m = -1.0;
+    assert!(bad.validate().is_err());
 }

@@ -38,8 +38,9 @@ use crate::planner::{Planner, PlannerConfig, PlannerVariant};
 use crate::scenario::ScenarioSetup;
 use crate::world::{Outcome, PadCommand, World, WorldConfig, WorldLog};
 
-/// Settings of a [`CatchingSystem`].
+/// Settings of a [`CatchingSystem`]; in JSON, missing fields keep their defaults.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 #[non_exhaustive]
 pub struct SystemSettings {
     /// Motion-capture period (s). Default 0.004 (250 Hz).
