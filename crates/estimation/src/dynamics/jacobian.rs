@@ -456,6 +456,42 @@ impl Dynamics {
         Some(TetherGeometry::new(t, s).constraint_jacobian())
     }
 
+    /// [`Dynamics::project`] of `s` and [`Dynamics::constraint_jacobian`] at the projected
+    /// state, the latter from the projection's own geometry (`None` without a tether): the
+    /// projection keeps the orientation, so the lever `r` and the direction `n` are those
+    /// before it, `d = L n` and `da/dt` loses its component along `n`. Equal to the two
+    /// calls up to rounding, without a second rotation of the lever and norm.
+    pub(crate) fn project_with_constraint(
+        &self,
+        s: &RigidBodyState,
+    ) -> Option<(RigidBodyState, SMatrix<f64, 2, 12>)> {
+        let Environment::Tether(t) = &self.environment else {
+            return None;
+        };
+        let rw = s.orientation * t.attachment;
+        let d = s.position + rw - t.anchor;
+        let len = d.norm();
+        if len < 1e-12 {
+            return Some((*s, TetherGeometry::new(t, s).constraint_jacobian()));
+        }
+        let n = d / len;
+        let mut out = *s;
+        out.position += n * (t.length - len);
+        let a_dot = out.linear_velocity + out.angular_velocity.cross(&rw);
+        let along = n.dot(&a_dot);
+        out.linear_velocity -= n * along;
+        let a_dot = a_dot - n * along;
+        let geometry = TetherGeometry {
+            rw,
+            d: n * t.length,
+            n,
+            a_dot,
+            rate: n.dot(&a_dot),
+            omega: out.angular_velocity,
+        };
+        Some((out, geometry.constraint_jacobian()))
+    }
+
     /// The state after `dt` (as [`Dynamics::flow`]) and the error-state Jacobian of that
     /// flow, `dx(t + dt) = F dx(t)`.
     pub(crate) fn flow_with_jacobian(

@@ -31,6 +31,8 @@ mod init;
 pub mod settings;
 mod tether;
 
+use std::sync::OnceLock;
+
 use serde::{Deserialize, Serialize};
 
 use crate::body::BodyModel;
@@ -107,7 +109,7 @@ pub struct FilterStats {
 /// approx::assert_relative_eq!(est.state.linear_velocity.y, 4.0, epsilon = 1e-6);
 /// # Ok::<(), estimation::EstimationError>(())
 /// ```
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct Ekf {
     dynamics: Dynamics,
     settings: EkfSettings,
@@ -120,9 +122,38 @@ pub struct Ekf {
     estimate: Option<Estimate>,
     last_t: Option<f64>,
     stats: FilterStats,
-    /// The tether's tangent basis at a state (the last update's), reused when the next
-    /// update starts from that state.
-    tangent: Option<(RigidBodyState, tether::TangentBasis)>,
+    /// The tether's tangent basis and covariance at a state (the last tether update's),
+    /// the start of the next update when it starts from that state.
+    tangent: Option<tether::TangentCovariance>,
+    /// True when `estimate`'s covariance is stale and `tangent` holds it (after a tether
+    /// update, which does not form the 12 x 12 matrix).
+    covariance_pending: bool,
+    /// `estimate` with the 12 x 12 covariance formed from `tangent`, on the first read
+    /// while `covariance_pending`.
+    expanded: OnceLock<Estimate>,
+}
+
+impl Clone for Ekf {
+    /// A field-wise copy, except that the lazily formed covariance view is not copied (the
+    /// clone forms its own on its first read): copying the empty cell would cost a 1.2 kB
+    /// move per clone.
+    fn clone(&self) -> Self {
+        Self {
+            dynamics: self.dynamics.clone(),
+            settings: self.settings,
+            buffer: self.buffer.clone(),
+            window: self.window.clone(),
+            window_start: self.window_start,
+            initial_outliers: self.initial_outliers.clone(),
+            rejected_run: self.rejected_run.clone(),
+            estimate: self.estimate,
+            last_t: self.last_t,
+            stats: self.stats,
+            tangent: self.tangent,
+            covariance_pending: self.covariance_pending,
+            expanded: OnceLock::new(),
+        }
+    }
 }
 
 impl Ekf {
@@ -148,6 +179,8 @@ impl Ekf {
             last_t: None,
             stats: FilterStats::default(),
             tangent: None,
+            covariance_pending: false,
+            expanded: OnceLock::new(),
         })
     }
 
@@ -158,9 +191,30 @@ impl Ekf {
     }
 
     /// The current estimate (at the last measurement's time), once initialised.
+    ///
+    /// After a tether update the covariance is formed here from the filter's tangent
+    /// covariance (`T Sigma T^T`, once per update, on the first call).
     #[must_use]
     pub fn estimate(&self) -> Option<&Estimate> {
-        self.estimate.as_ref()
+        let est = self.estimate.as_ref()?;
+        match &self.tangent {
+            Some(tangent) if self.covariance_pending => {
+                Some(self.expanded.get_or_init(|| Estimate {
+                    covariance: tangent.expand(),
+                    ..*est
+                }))
+            }
+            _ => Some(est),
+        }
+    }
+
+    /// Replaces the estimate by one with its full covariance (the tangent cache, which
+    /// belonged to the previous one, is dropped).
+    fn set_estimate(&mut self, estimate: Option<Estimate>) {
+        self.estimate = estimate;
+        self.tangent = None;
+        self.covariance_pending = false;
+        self.expanded = OnceLock::new();
     }
 
     /// Times (s) of the samples the initial fit dropped as outliers.
@@ -182,7 +236,7 @@ impl Ekf {
     /// [`EstimationError::TimeBeforeStart`] for `t` before the estimate;
     /// [`EstimationError::InvalidParameter`] for `t` more than 1e7 steps ahead.
     pub fn predict_to(&self, t: f64) -> Result<Estimate> {
-        let est = self.estimate.ok_or(EstimationError::NotInitialised {
+        let est = *self.estimate().ok_or(EstimationError::NotInitialised {
             have: self.buffer.len(),
             need: self.settings.init_samples,
         })?;
@@ -214,7 +268,7 @@ impl Ekf {
         if let Some(est) = &self.estimate {
             if pose.t - est.t > self.settings.max_gap {
                 tracing::info!(gap = pose.t - est.t, "long gap: starting a new track");
-                self.estimate = None;
+                self.set_estimate(None);
                 self.window.clear();
                 self.window_start = None;
                 self.rejected_run.clear();
@@ -248,7 +302,7 @@ impl Ekf {
             self.buffer.clear();
             self.window = kept;
             self.window_start = Some(start);
-            self.estimate = Some(initial);
+            self.set_estimate(Some(initial));
             self.last_t = Some(pose.t);
             return Ok(UpdateOutcome::Initialised);
         };
@@ -258,7 +312,6 @@ impl Ekf {
                 let step = tether::TetherStep {
                     dynamics: &self.dynamics,
                     settings: &self.settings,
-                    cached: self.tangent.as_ref(),
                 };
                 let Some(est) = self.estimate.as_mut() else {
                     return Err(EstimationError::NotInitialised {
@@ -266,13 +319,15 @@ impl Ekf {
                         need: self.settings.init_samples,
                     });
                 };
-                let (accepted, d2, basis) = step.update(est, &pose)?;
-                self.tangent = Some((est.state, basis));
+                let (accepted, d2) = step.update(est, &mut self.tangent, &pose)?;
+                self.covariance_pending = true;
+                self.expanded = OnceLock::new();
                 (accepted, d2)
             }
             _ => {
                 let mut work = self.propagate(est, pose.t);
                 let (accepted, d2) = self.fuse(&mut work, &pose)?;
+                // Without a tether there is no tangent cache to drop.
                 self.estimate = Some(work);
                 (accepted, d2)
             }
@@ -281,7 +336,7 @@ impl Ekf {
         match accepted {
             true => {
                 if let Some(refit) = self.refit_window(&pose) {
-                    self.estimate = Some(refit);
+                    self.set_estimate(Some(refit));
                 }
                 self.rejected_run.clear();
                 self.stats.samples_used += 1;
@@ -317,7 +372,7 @@ impl Ekf {
                 t = e.t,
                 "re-initialising the EKF after consecutive outliers"
             );
-            self.estimate = Some(e);
+            self.set_estimate(Some(e));
             self.stats.reinitialisations += 1;
             self.stats.outliers_rejected -= n.min(self.stats.outliers_rejected);
             self.stats.samples_used += n;
@@ -401,9 +456,8 @@ impl Ekf {
         let step = tether::TetherStep {
             dynamics: &self.dynamics,
             settings: &self.settings,
-            cached: self.tangent.as_ref(),
         };
-        if let Some(tethered) = step.propagate(est, t) {
+        if let Some(tethered) = step.propagate(est, self.tangent.as_ref(), t) {
             return tethered;
         }
         let split = if is_split(&est.covariance) {
@@ -751,7 +805,7 @@ mod tests {
 
     fn assert_matches_reference(mut ekf: Ekf, meas: &[PoseMeasurement], split: bool) {
         for m in meas.iter().skip(100) {
-            let before = ekf.estimate.unwrap_or_else(|| panic!("not initialised"));
+            let before = *ekf.estimate().unwrap_or_else(|| panic!("not initialised"));
             assert_eq!(is_split(&before.covariance), split);
             let pose = m.validated(0.01).unwrap_or_else(|e| panic!("{e}"));
             let expected = reference_update(&ekf, &before, &pose);
@@ -760,7 +814,7 @@ mod tests {
                 matches!(outcome, UpdateOutcome::Accepted { .. }),
                 "{outcome:?}"
             );
-            let got = ekf.estimate.unwrap_or_else(|| panic!("lost"));
+            let got = *ekf.estimate().unwrap_or_else(|| panic!("lost"));
             let dx = got.state.difference(&expected.state).norm();
             let dp = (got.covariance - expected.covariance).abs().max();
             let scale = expected.covariance.abs().max();

@@ -620,6 +620,28 @@ pub(super) struct ProcessNoise {
     pub coupling: [f64; 12],
 }
 
+/// The tether filter's covariance as it carries it: on the tangent coordinates of the
+/// constraint at `state` (`P = T Sigma T^T`, [`TangentCovariance::expand`]). After a tether
+/// update this is the filter's covariance; the 12 x 12 one is formed when it is read.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct TangentCovariance {
+    /// The state whose tangent space this is.
+    pub state: RigidBodyState,
+    /// The tangent basis there.
+    pub basis: TangentBasis,
+    /// The covariance of the tangent coordinates.
+    pub sigma: Tangent,
+}
+
+impl TangentCovariance {
+    /// `P = T Sigma T^T`.
+    pub(super) fn expand(&self) -> Covariance {
+        let mut p = Covariance::zeros();
+        self.basis.expand_into(&self.sigma, &mut p);
+        p
+    }
+}
+
 /// What a tether step reads of the filter (borrowed apart from its estimate, which the
 /// update changes in place).
 pub(super) struct TetherStep<'a> {
@@ -627,8 +649,6 @@ pub(super) struct TetherStep<'a> {
     pub dynamics: &'a Dynamics,
     /// The filter settings.
     pub settings: &'a EkfSettings,
-    /// The basis at a state, reused when a step starts there.
-    pub cached: Option<&'a (RigidBodyState, TangentBasis)>,
 }
 
 impl TetherStep<'_> {
@@ -647,20 +667,25 @@ impl TetherStep<'_> {
 
     /// The prediction on the tangent space: the state at `t` and the basis there, with the
     /// covariance of its tangent coordinates written into `sigma` (an out-parameter: the
-    /// matrices are not moved through return values). `None` without a tether or when a
-    /// basis cannot be formed.
+    /// matrices are not moved through return values). The start's tangent covariance is
+    /// `cached` when that is at `est.state`, otherwise gathered from `est.covariance`.
+    /// `None` without a tether or when a basis cannot be formed.
     fn predict(
         &self,
         est: &Estimate,
+        cached: Option<&TangentCovariance>,
         t: f64,
         sigma: &mut Tangent,
     ) -> Option<(RigidBodyState, TangentBasis)> {
         let dt = t - est.t;
-        let basis = match self.cached {
-            Some((state, basis)) if *state == est.state => *basis,
+        let gathered;
+        let (basis, start) = match cached {
+            Some(cached) if cached.state == est.state => (cached.basis, &cached.sigma),
             _ => {
                 let c = self.dynamics.constraint_jacobian(&est.state)?;
-                TangentBasis::new(&c, TangentBasis::axis_of(&c))?
+                let basis = TangentBasis::new(&c, TangentBasis::axis_of(&c))?;
+                gathered = basis.gather(&est.covariance);
+                (basis, &gathered)
             }
         };
         let (n, h) = self.dynamics.steps(dt);
@@ -668,8 +693,7 @@ impl TetherStep<'_> {
             // One step: the reduced rate matrix at the midpoint, F_r = exp(h A_r) to
             // second order on the tangent coordinates.
             let raw = self.dynamics.rk4(&est.state, h);
-            let state = self.dynamics.project(&raw);
-            let c_next = self.dynamics.constraint_jacobian(&state)?;
+            let (state, c_next) = self.dynamics.project_with_constraint(&raw)?;
             let next = TangentBasis::new(&c_next, basis.axis())?;
             let mid = midpoint(&est.state, &raw);
             let (acc, alpha) = self.dynamics.tether_rate_blocks(&mid)?;
@@ -685,7 +709,7 @@ impl TetherStep<'_> {
             (state, c_next, next, f_rows, flow)
         };
         // The lower triangle; the noise below completes and mirrors it.
-        congruence_lower_into(&f_rows, &flow, &basis.gather(&est.covariance), sigma);
+        congruence_lower_into(&f_rows, &flow, start, sigma);
         next.add_conditioned_noise(sigma, &self.process_noise(dt), &c_next)?;
         Some((state, next))
     }
@@ -693,9 +717,14 @@ impl TetherStep<'_> {
     /// The tether's propagation on the tangent space (see the module documentation);
     /// `None` without a tether or when a basis cannot be formed (then the caller
     /// propagates the full covariance).
-    pub(super) fn propagate(&self, est: &Estimate, t: f64) -> Option<Estimate> {
+    pub(super) fn propagate(
+        &self,
+        est: &Estimate,
+        cached: Option<&TangentCovariance>,
+        t: f64,
+    ) -> Option<Estimate> {
         let mut sigma = Tangent::zeros();
-        let (state, basis) = self.predict(est, t, &mut sigma)?;
+        let (state, basis) = self.predict(est, cached, t, &mut sigma)?;
         let mut out = Estimate {
             t,
             state,
@@ -708,23 +737,27 @@ impl TetherStep<'_> {
     /// One tether update of `est` in place: prediction to the pose's time, gated pose
     /// update on the tangent space, projection of the state (the covariance expressed on
     /// the tangent space there). Returns whether the pose was fused (otherwise `est` is the
-    /// prediction), its squared Mahalanobis distance and the basis at the new state.
+    /// prediction) and its squared Mahalanobis distance. The new covariance is written
+    /// into `cache` only (as the tangent covariance at the new state, `est.covariance` is
+    /// not touched: the filter forms `T Sigma T^T` when it is read); `cache` is also the
+    /// start's tangent covariance when it lies at `est.state`.
     ///
     /// # Errors
     /// [`EstimationError::NumericalFailure`] when no basis can be formed (a non-finite
-    /// state) or the innovation covariance is not positive definite; `est` is then
-    /// unchanged.
+    /// state) or the innovation covariance is not positive definite; `est` and `cache`
+    /// are then unchanged.
     pub(super) fn update(
         &self,
         est: &mut Estimate,
+        cache: &mut Option<TangentCovariance>,
         pose: &ValidPose,
-    ) -> Result<(bool, f64, TangentBasis)> {
+    ) -> Result<(bool, f64)> {
         let failure = |step: &str| EstimationError::NumericalFailure {
             step: step.to_owned(),
         };
         let mut sigma = Tangent::zeros();
         let (predicted, basis) = self
-            .predict(est, pose.t, &mut sigma)
+            .predict(est, cache.as_ref(), pose.t, &mut sigma)
             .ok_or_else(|| failure("tether tangent space"))?;
         let (r, variances) = pose_residual(self.settings, &predicted, pose);
         let (accepted, d2, delta) = basis
@@ -733,23 +766,29 @@ impl TetherStep<'_> {
         if !accepted {
             est.t = pose.t;
             est.state = predicted;
-            basis.expand_into(&sigma, &mut est.covariance);
-            return Ok((false, d2, basis));
+            *cache = Some(TangentCovariance {
+                state: predicted,
+                basis,
+                sigma,
+            });
+            return Ok((false, d2));
         }
         let corrected = predicted.retract(&basis.tangent(&delta));
-        let state = self.dynamics.project(&corrected);
-        let next = self
-            .dynamics
-            .constraint_jacobian(&state)
-            .and_then(|c| TangentBasis::new(&c, basis.axis()))
+        let next = self.dynamics.project_with_constraint(&corrected);
+        let (state, next) = next
+            .and_then(|(state, c)| Some((state, TangentBasis::new(&c, basis.axis())?)))
             .ok_or_else(|| failure("tether tangent space"))?;
         if !state.is_finite() {
             return Err(failure("state update"));
         }
         est.t = pose.t;
         est.state = state;
-        next.expand_into(&sigma, &mut est.covariance);
-        Ok((true, d2, next))
+        *cache = Some(TangentCovariance {
+            state,
+            basis: next,
+            sigma,
+        });
+        Ok((true, d2))
     }
 }
 
