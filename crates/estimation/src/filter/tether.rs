@@ -91,30 +91,17 @@ impl TangentBasis {
     /// The basis eliminating `dp_axis` and `dv_axis`; `None` when they cannot be solved
     /// for (never for a finite state on a tether of positive length).
     pub(super) fn new(c: &ConstraintJacobian, axis: usize) -> Option<Self> {
-        let dropped = [block::POSITION + axis, block::LINEAR_VELOCITY + axis];
-        let kept = *KEPT.get(axis)?;
-        let (a, b) = (c[(0, dropped[0])], c[(0, dropped[1])]);
-        let (d, e) = (c[(1, dropped[0])], c[(1, dropped[1])]);
-        let det = a * e - b * d;
-        if !(det.abs() > 1e-6 && det.is_finite()) {
-            return None;
-        }
-        let inv = 1.0 / det;
-        let mut eliminated = [[0.0; NT]; 2];
-        for (col, &i) in kept.iter().enumerate() {
-            let (u0, u1) = (c[(0, i)], c[(1, i)]);
-            eliminated[0][col] = -(e * u0 - b * u1) * inv;
-            eliminated[1][col] = -(a * u1 - d * u0) * inv;
-        }
-        eliminated
-            .iter()
-            .flatten()
-            .all(|x| x.is_finite())
-            .then_some(Self {
-                axis,
-                kept,
-                eliminated,
-            })
+        let eliminated = match axis {
+            0 => eliminated_rows::<0>(c),
+            1 => eliminated_rows::<1>(c),
+            2 => eliminated_rows::<2>(c),
+            _ => None,
+        }?;
+        Some(Self {
+            axis,
+            kept: *KEPT.get(axis)?,
+            eliminated,
+        })
     }
 
     /// The eliminated axis.
@@ -295,31 +282,53 @@ impl TangentBasis {
         variances: &[f64; 6],
         gate: f64,
     ) -> Option<(bool, f64, [f64; NT])> {
-        let mut work = [[0.0; NT]; NT];
-        for (w, col) in work.iter_mut().zip(sigma.as_slice().chunks_exact(NT)) {
-            w.copy_from_slice(col);
-        }
-        let (d2, delta) = match self.axis {
-            0 => sequential_pose_update::<0>(&self.eliminated[0], &mut work, r, variances)?,
-            1 => sequential_pose_update::<1>(&self.eliminated[0], &mut work, r, variances)?,
-            _ => sequential_pose_update::<2>(&self.eliminated[0], &mut work, r, variances)?,
+        // In place on the columns of `sigma`; restored from the copy when the pose is gated
+        // or an update fails.
+        let before = *sigma;
+        let work = &mut sigma.data.0;
+        let fused = match self.axis {
+            0 => sequential_pose_update::<0>(&self.eliminated[0], work, r, variances),
+            1 => sequential_pose_update::<1>(&self.eliminated[0], work, r, variances),
+            _ => sequential_pose_update::<2>(&self.eliminated[0], work, r, variances),
+        };
+        let Some((d2, delta)) = fused else {
+            *sigma = before;
+            return None;
         };
         if d2 > gate {
+            *sigma = before;
             return Some((false, d2, delta));
-        }
-        for (j, (col, w)) in sigma
-            .as_mut_slice()
-            .chunks_exact_mut(NT)
-            .zip(&work)
-            .enumerate()
-        {
-            if let (Some(dst), Some(src)) = (col.get_mut(j..), w.get(j..)) {
-                dst.copy_from_slice(src);
-            }
         }
         mirror_lower(sigma);
         Some((true, d2, delta))
     }
+}
+
+/// The eliminated rows of [`TangentBasis`] for the axis `K`: `-C_d^-1 C_kept` with `C_d`
+/// the 2 x 2 block of `c` on `(dp_K, dv_K)`; `None` when `C_d` is (nearly) singular or an
+/// entry is not finite. `c` is read from its column-major storage at fixed offsets.
+fn eliminated_rows<const K: usize>(c: &ConstraintJacobian) -> Option<[[f64; NT]; 2]> {
+    let kept = KEPT.get(K).copied().unwrap_or(KEPT[2]);
+    let c: &[f64; 24] = c.as_slice().try_into().ok()?;
+    let (dp, dv) = (2 * (block::POSITION + K), 2 * (block::LINEAR_VELOCITY + K));
+    let (a, d) = (c.get(dp).copied()?, c.get(dp + 1).copied()?);
+    let (b, e) = (c.get(dv).copied()?, c.get(dv + 1).copied()?);
+    let det = a * e - b * d;
+    if !(det.abs() > 1e-6 && det.is_finite()) {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let mut rows = [[0.0; NT]; 2];
+    let mut sum = 0.0;
+    for (col, &i) in kept.iter().enumerate() {
+        let (u0, u1) = (c[2 * i], c[2 * i + 1]);
+        let (m0, m1) = (-(e * u0 - b * u1) * inv, -(a * u1 - d * u0) * inv);
+        rows[0][col] = m0;
+        rows[1][col] = m1;
+        sum += m0 + m1;
+    }
+    // A NaN or infinity in any entry makes the sum non-finite.
+    sum.is_finite().then_some(rows)
 }
 
 /// [`TangentBasis::pose_update`] for the eliminated axis `K` on the columns `work` of the
