@@ -14,7 +14,7 @@ use crate::state::RigidBodyState;
 
 mod jacobian;
 
-pub(crate) use jacobian::{midpoint, Blocks, Matrix6, ROTATIONAL, SHORT_STEP, TRANSLATIONAL};
+pub(crate) use jacobian::{midpoint, Matrix6, TetherRates, ROTATIONAL, SHORT_STEP, TRANSLATIONAL};
 
 /// Raw integration variables; the quaternion may leave the unit sphere inside a step.
 #[derive(Clone, Copy)]
@@ -261,6 +261,11 @@ impl Dynamics {
     }
 
     /// Tether tension from `d^2/dt^2 |a - anchor|^2 = 0`, `a = p + R r`.
+    ///
+    /// The rotational terms in the body frame (`R^T omega`, `R^T n`, the inverse inertia
+    /// applied there), so that only the lever and the final angular acceleration are
+    /// rotated to the world: `n . (alpha_0 x r) = alpha_0 . (r x n)` is a body-frame dot
+    /// product.
     fn tether_accelerations(
         &self,
         t: &Tether,
@@ -271,25 +276,32 @@ impl Dynamics {
         let d = x.p + rw - t.anchor;
         let len = d.norm().max(1e-12);
         let n = d / len;
-        let a_dot = x.v + x.w.cross(&rw);
-        let alpha0 = self.angular_acceleration(r, &x.w);
-        let rxn = rw.cross(&n);
+        let c = x.w.cross(&rw);
+        let a_dot = x.v + c;
         let inv_mass = 1.0 / self.body.mass;
-        let (k, alpha_per_lambda) = match &self.body.inertia {
-            Some((_, inv)) => {
-                let iw_rxn = r * (inv * r.tr_mul(&rxn));
-                (inv_mass + rxn.dot(&iw_rxn), iw_rxn)
+        let (k, alpha0, alpha_per_lambda, n_alpha0_r) = match &self.body.inertia {
+            Some((i, inv)) => {
+                let wb = r.tr_mul(&x.w);
+                let alpha0_b = inv * (i * wb).cross(&wb);
+                let rxn_b = t.attachment.cross(&r.tr_mul(&n));
+                let y_b = inv * rxn_b;
+                (
+                    inv_mass + rxn_b.dot(&y_b),
+                    alpha0_b,
+                    y_b,
+                    alpha0_b.dot(&rxn_b),
+                )
             }
-            None => (inv_mass, Vector3::zeros()),
+            None => (inv_mass, Vector3::zeros(), Vector3::zeros(), 0.0),
         };
         let b = n.dot(&self.body.gravity)
-            + n.dot(&alpha0.cross(&rw))
-            + n.dot(&x.w.cross(&x.w.cross(&rw)))
+            + n_alpha0_r
+            + n.dot(&x.w.cross(&c))
             + a_dot.norm_squared() / len;
         let lambda = b / k;
         (
             self.body.gravity - n * (lambda * inv_mass),
-            alpha0 - alpha_per_lambda * lambda,
+            r * (alpha0 - alpha_per_lambda * lambda),
         )
     }
 

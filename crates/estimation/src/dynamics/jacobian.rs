@@ -42,6 +42,55 @@ type Rows3 = SMatrix<f64, 3, 12>;
 /// Four 3 x 3 blocks of rows of an error-state Jacobian over `(p, theta, v, omega)`.
 pub(crate) type Blocks = [Matrix3<f64>; 4];
 
+/// The tether's acceleration rows of `A` in factored form: every block is a geometric
+/// part plus a rank-1 term through the gradient of the tension `lambda`,
+/// `d acc = [G_p, G_theta, 0, 0] - (n / m) (d lambda)^T` and
+/// `d alpha = [H_p, H_theta, 0, H_omega] - y (d lambda)^T` (`y` the world inverse inertia
+/// times `r x n`). Kept apart so that a caller needing `A T` for a few rows contracts the
+/// gradient with `T` once instead of forming the eight 3 x 3 blocks.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct TetherRates {
+    /// `[G_p, G_theta] = -(lambda / m) [dn/dp, dn/dtheta]`.
+    pub acc_geometry: [Matrix3<f64>; 2],
+    /// `[H_p, H_theta, H_omega] = [-lambda dy/dp, d alpha_0/dtheta - lambda dy/dtheta,
+    /// d alpha_0/domega]`.
+    pub alpha_geometry: [Matrix3<f64>; 3],
+    /// `d lambda` by blocks over `(p, theta, v, omega)`.
+    pub tension_gradient: [Vector3<f64>; 4],
+    /// `n / m` (1/kg).
+    pub acc_direction: Vector3<f64>,
+    /// `y`.
+    pub alpha_direction: Vector3<f64>,
+}
+
+impl TetherRates {
+    /// The eight 3 x 3 blocks `(d acc / dx, d alpha / dx)`.
+    fn blocks(&self) -> (Blocks, Blocks) {
+        let outer = |a: &Vector3<f64>, b: &Vector3<f64>| a * b.transpose();
+        let (n, y, jl) = (
+            &self.acc_direction,
+            &self.alpha_direction,
+            &self.tension_gradient,
+        );
+        let [g_p, g_t] = &self.acc_geometry;
+        let [h_p, h_t, h_w] = &self.alpha_geometry;
+        (
+            [
+                g_p - outer(n, &jl[0]),
+                g_t - outer(n, &jl[1]),
+                -outer(n, &jl[2]),
+                -outer(n, &jl[3]),
+            ],
+            [
+                h_p - outer(y, &jl[0]),
+                h_t - outer(y, &jl[1]),
+                -outer(y, &jl[2]),
+                h_w - outer(y, &jl[3]),
+            ],
+        )
+    }
+}
+
 /// `[0 .. M .. 0]`: `m` placed in the columns of the error block starting at `col`.
 fn rows_at(col: usize, m: &Matrix3<f64>) -> Rows3 {
     let mut out = Rows3::zeros();
@@ -303,6 +352,11 @@ impl Dynamics {
     /// `lambda = b / k` term by term, on the blocks that are not zero (the direction `n`,
     /// length, lever and `k` depend on `(p, theta)` only).
     fn tether_blocks(&self, t: &Tether, r: &Matrix3<f64>, s: &RigidBodyState) -> (Blocks, Blocks) {
+        self.tether_rates(t, r, s).blocks()
+    }
+
+    /// [`Dynamics::tether_blocks`] in the factored form of [`TetherRates`].
+    fn tether_rates(&self, t: &Tether, r: &Matrix3<f64>, s: &RigidBodyState) -> TetherRates {
         let (p, v, w) = (&s.position, &s.linear_velocity, &s.angular_velocity);
         let m = self.body.mass;
         let g = &self.body.gravity;
@@ -362,37 +416,30 @@ impl Dynamics {
         let bv = a_dot * two;
         let bw = a0_omega.tr_mul(&rxn) + c.cross(&n) + rw.cross(&nxw) + rw.cross(&a_dot) * two;
         let lambda = b / k;
-        let jl = [
-            (bp - kp * lambda) / k,
-            (bt - kt * lambda) / k,
-            bv / k,
-            bw / k,
-        ];
-        let outer = |a: &Vector3<f64>, b: &Vector3<f64>| a * b.transpose();
-        let inv_m = 1.0 / m;
-        let acc = [
-            -(np * lambda + outer(&n, &jl[0])) * inv_m,
-            -(nt * lambda + outer(&n, &jl[1])) * inv_m,
-            -outer(&n, &jl[2]) * inv_m,
-            -outer(&n, &jl[3]) * inv_m,
-        ];
-        let alpha = [
-            -(yp * lambda + outer(&y, &jl[0])),
-            a0_theta - yt * lambda - outer(&y, &jl[1]),
-            -outer(&y, &jl[2]),
-            a0_omega - outer(&y, &jl[3]),
-        ];
-        (acc, alpha)
+        let inv_k = 1.0 / k;
+        let scale = -lambda / m;
+        TetherRates {
+            acc_geometry: [np * scale, nt * scale],
+            alpha_geometry: [yp * -lambda, a0_theta - yt * lambda, a0_omega],
+            tension_gradient: [
+                (bp - kp * lambda) * inv_k,
+                (bt - kt * lambda) * inv_k,
+                bv * inv_k,
+                bw * inv_k,
+            ],
+            acc_direction: n / m,
+            alpha_direction: y,
+        }
     }
 
-    /// The tether's acceleration rows of `A(s)` (`d acc / dx`, `d alpha / dx`) as 3 x 3
-    /// blocks over the columns `(p, theta, v, omega)`; `None` without a tether.
-    pub(crate) fn tether_rate_blocks(&self, s: &RigidBodyState) -> Option<(Blocks, Blocks)> {
+    /// The tether's acceleration rows of `A(s)` (`d acc / dx`, `d alpha / dx`) in the
+    /// factored form of [`TetherRates`]; `None` without a tether.
+    pub(crate) fn tether_rates_at(&self, s: &RigidBodyState) -> Option<TetherRates> {
         let Environment::Tether(t) = &self.environment else {
             return None;
         };
         let r = *s.orientation.to_rotation_matrix().matrix();
-        Some(self.tether_blocks(t, &r, s))
+        Some(self.tether_rates(t, &r, s))
     }
 
     /// Jacobian of [`Dynamics::project`] at `s` (identity without a tether).

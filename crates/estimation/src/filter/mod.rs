@@ -209,7 +209,9 @@ impl Ekf {
     }
 
     /// Replaces the estimate by one with its full covariance (the tangent cache, which
-    /// belonged to the previous one, is dropped).
+    /// belonged to the previous one, is dropped). Off the per-sample path (start, batch
+    /// window, re-initialisation, gaps), so kept out of line.
+    #[inline(never)]
     fn set_estimate(&mut self, estimate: Option<Estimate>) {
         self.estimate = estimate;
         self.tangent = None;

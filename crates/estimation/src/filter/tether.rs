@@ -45,7 +45,7 @@ use nalgebra::SMatrix;
 
 use super::settings::EkfSettings;
 use super::{pose_residual, Estimate};
-use crate::dynamics::{midpoint, Blocks, Dynamics, SHORT_STEP};
+use crate::dynamics::{midpoint, Dynamics, TetherRates, SHORT_STEP};
 use crate::error::{EstimationError, Result};
 use crate::measurement::ValidPose;
 use crate::sparse::{congruence_lower_into, mirror_lower, Square};
@@ -163,8 +163,9 @@ impl TangentBasis {
     /// along the step, the mean of this one and `next`'s (both eliminate the same axis;
     /// the basis is smooth in the state, so the mean is the midpoint's to `O(h^2)`).
     /// Row `i` of `A T` is `A[i, kept] + A[i, dp_k] m_0 + A[i, dv_k] m_1` (`m`: the
-    /// eliminated rows of `T_mid`).
-    fn rate_rows(&self, next: &Self, acc: &Blocks, alpha: &Blocks) -> [[f64; NT]; 5] {
+    /// eliminated rows of `T_mid`); with `A`'s rows in the factored form of
+    /// [`TetherRates`], the tension gradient is contracted with `T` once.
+    fn rate_rows(&self, next: &Self, rates: &TetherRates) -> [[f64; NT]; 5] {
         let mut m = [[0.0; NT]; 2];
         for ((m_r, a), b) in m.iter_mut().zip(&self.eliminated).zip(&next.eliminated) {
             for ((x, a), b) in m_r.iter_mut().zip(a).zip(b) {
@@ -172,9 +173,9 @@ impl TangentBasis {
             }
         }
         match self.axis {
-            0 => rate_rows_on::<0>(&m, acc, alpha),
-            1 => rate_rows_on::<1>(&m, acc, alpha),
-            _ => rate_rows_on::<2>(&m, acc, alpha),
+            0 => rate_rows_on::<0>(&m, rates),
+            1 => rate_rows_on::<1>(&m, rates),
+            _ => rate_rows_on::<2>(&m, rates),
         }
     }
 
@@ -475,37 +476,52 @@ fn expand_on<const K: usize>(eliminated: &[[f64; NT]; 2], sigma: &Tangent, p: &m
 }
 
 /// [`TangentBasis::rate_rows`] for the eliminated axis `K`, with `m` the eliminated rows of
-/// the midpoint basis.
-fn rate_rows_on<const K: usize>(
-    m: &[[f64; NT]; 2],
-    acc: &Blocks,
-    alpha: &Blocks,
-) -> [[f64; NT]; 5] {
+/// the midpoint basis: `(d lambda) T` once, then each row's geometric part in tangent
+/// coordinates minus its direction's entry times it.
+fn rate_rows_on<const K: usize>(m: &[[f64; NT]; 2], rates: &TetherRates) -> [[f64; NT]; 5] {
     let axes = KEPT_AXES.get(K).copied().unwrap_or([0, 1]);
+    let mut gradient = [0.0; 12];
+    for (chunk, g) in gradient.chunks_exact_mut(3).zip(&rates.tension_gradient) {
+        chunk.copy_from_slice(g.as_slice());
+    }
+    let dl = in_tangent::<K>(m, &gradient);
+    let [g_p, g_t] = &rates.acc_geometry;
+    let [h_p, h_t, h_w] = &rates.alpha_geometry;
+    let zero = nalgebra::Matrix3::zeros();
+    let row = |blocks: [&nalgebra::Matrix3<f64>; 4], i: usize, direction: f64| {
+        let mut full = [0.0; 12];
+        for (chunk, block) in full.chunks_exact_mut(3).zip(blocks) {
+            for (c, x) in chunk.iter_mut().enumerate() {
+                *x = block[(i, c)];
+            }
+        }
+        let mut out = in_tangent::<K>(m, &full);
+        for (o, d) in out.iter_mut().zip(&dl) {
+            *o -= direction * d;
+        }
+        out
+    };
+    let (n, y) = (&rates.acc_direction, &rates.alpha_direction);
+    let acc = [g_p, g_t, &zero, &zero];
+    let alpha = [h_p, h_t, &zero, h_w];
     [
-        tangent_row::<K>(m, acc, axes[0]),
-        tangent_row::<K>(m, acc, axes[1]),
-        tangent_row::<K>(m, alpha, 0),
-        tangent_row::<K>(m, alpha, 1),
-        tangent_row::<K>(m, alpha, 2),
+        row(acc, axes[0], n[axes[0]]),
+        row(acc, axes[1], n[axes[1]]),
+        row(alpha, 0, y[0]),
+        row(alpha, 1, y[1]),
+        row(alpha, 2, y[2]),
     ]
 }
 
-/// Row `i` of `A T` for the rows `blocks` of `A` (3 x 3 blocks over `(p, theta, v,
-/// omega)`): `A[i, kept] + A[i, dp_K] m_0 + A[i, dv_K] m_1`.
+/// A row `a` of a map on the error coordinates composed with `T` (eliminated axis `K`,
+/// `m` the eliminated rows of `T`): `a[kept] + a[dp_K] m_0 + a[dv_K] m_1`.
 #[inline(always)]
-fn tangent_row<const K: usize>(m: &[[f64; NT]; 2], blocks: &Blocks, i: usize) -> [f64; NT] {
+fn in_tangent<const K: usize>(m: &[[f64; NT]; 2], a: &[f64; 12]) -> [f64; NT] {
     let kept = KEPT.get(K).copied().unwrap_or(KEPT[2]);
-    let mut full = [0.0; 12];
-    for (chunk, block) in full.chunks_exact_mut(3).zip(blocks) {
-        for (c, x) in chunk.iter_mut().enumerate() {
-            *x = block[(i, c)];
-        }
-    }
-    let (at_p, at_v) = (full[K], full[6 + K]);
+    let (at_p, at_v) = (a[K], a[6 + K]);
     let mut out = [0.0; NT];
     for (((o, &c), m0), m1) in out.iter_mut().zip(&kept).zip(&m[0]).zip(&m[1]) {
-        *o = full[c] + at_p * m0 + at_v * m1;
+        *o = a[c] + at_p * m0 + at_v * m1;
     }
     out
 }
@@ -705,8 +721,8 @@ impl TetherStep<'_> {
             let (state, c_next) = self.dynamics.project_with_constraint(&raw)?;
             let next = TangentBasis::new(&c_next, basis.axis())?;
             let mid = midpoint(&est.state, &raw);
-            let (acc, alpha) = self.dynamics.tether_rate_blocks(&mid)?;
-            let rows = basis.rate_rows(&next, &acc, &alpha);
+            let rates = self.dynamics.tether_rates_at(&mid)?;
+            let rows = basis.rate_rows(&next, &rates);
             let (f_rows, flow) = reduced_step_map(&rows, &mid.angular_velocity.cross_matrix(), h);
             (state, c_next, next, f_rows, flow)
         } else {
@@ -950,10 +966,10 @@ mod tests {
         let raw = d.rk4(&start, h);
         let end = d.project(&raw);
         let mid = midpoint(&start, &raw);
-        let (Some(c), Some(c_end), Some((acc, alpha))) = (
+        let (Some(c), Some(c_end), Some(rates)) = (
             d.constraint_jacobian(&start),
             d.constraint_jacobian(&end),
-            d.tether_rate_blocks(&mid),
+            d.tether_rates_at(&mid),
         ) else {
             panic!("no constraint");
         };
@@ -964,7 +980,7 @@ mod tests {
             panic!("no basis");
         };
         let (rows, got) = reduced_step_map(
-            &basis.rate_rows(&next, &acc, &alpha),
+            &basis.rate_rows(&next, &rates),
             &mid.angular_velocity.cross_matrix(),
             h,
         );
