@@ -18,7 +18,9 @@
 //!   The covariance lives on its 10-dimensional tangent space `C dx = 0` (`P = T Sigma T^T`,
 //!   `Sigma` 10 x 10): propagation `F_r Sigma F_r^T` plus the process noise conditioned on
 //!   the constraint, the pose update on `Sigma`, the state projected onto the constraint
-//!   (module `tether`); no pseudo-measurements. The initial fit's covariance is conditioned
+//!   (module `tether`); no pseudo-measurements. The filter keeps `Sigma` between updates
+//!   and forms the 12 x 12 `T Sigma T^T` when [`Ekf::estimate`] is first called after an
+//!   update. The initial fit's covariance is conditioned
 //!   on the constraint once (a noiseless measurement). The model is a rigid rod: a slack
 //!   rope is a model mismatch, seen as gated outliers and re-initialisations.
 //! * Split fast path: while the covariance has exactly zero blocks between `(p, v)` and
@@ -816,7 +818,10 @@ mod tests {
                 matches!(outcome, UpdateOutcome::Accepted { .. }),
                 "{outcome:?}"
             );
+            // A clone forms the same covariance on its own first read.
+            let copy = ekf.clone();
             let got = *ekf.estimate().unwrap_or_else(|| panic!("lost"));
+            assert_eq!(copy.estimate(), Some(&got));
             let dx = got.state.difference(&expected.state).norm();
             let dp = (got.covariance - expected.covariance).abs().max();
             let scale = expected.covariance.abs().max();

@@ -35,6 +35,15 @@
 //!   the oblique projection onto the new tangent space; like the usual EKF, the covariance
 //!   is not transported through the correction otherwise).
 //!
+//! * Representation: after a tether update the filter keeps `(state, basis, Sigma)`
+//!   ([`TangentCovariance`]) as its covariance; the next update starts from that `Sigma`
+//!   (no gather from the 12 x 12 matrix) and the 12 x 12 `T Sigma T^T` is formed only when
+//!   the estimate is read (`Ekf::estimate`, once per update).
+//! * The dynamic rows of `A_r` come from the acceleration Jacobian in factored form
+//!   (`dynamics::TetherRates`: geometric 3 x 3 blocks plus rank-1 terms through the
+//!   tension gradient), so the gradient is contracted with `T` once instead of forming the
+//!   eight 3 x 3 blocks of `A` first.
+//!
 //! Every step equals the dense 12 x 12 computation (conditioning with zero noise, Joseph
 //! form, `Pi`) up to round-off (`filter::tests`). The model is a rigid rod (bilateral): a slack
 //! rope is not modelled (see the crate's limitations); a body whose rope goes slack
