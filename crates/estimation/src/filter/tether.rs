@@ -35,6 +35,15 @@
 //!   the oblique projection onto the new tangent space; like the usual EKF, the covariance
 //!   is not transported through the correction otherwise).
 //!
+//! * Representation: after a tether update the filter keeps `(state, basis, Sigma)`
+//!   ([`TangentCovariance`]) as its covariance; the next update starts from that `Sigma`
+//!   (no gather from the 12 x 12 matrix) and the 12 x 12 `T Sigma T^T` is formed only when
+//!   the estimate is read (`Ekf::estimate`, once per update).
+//! * The dynamic rows of `A_r` come from the acceleration Jacobian in factored form
+//!   (`dynamics::TetherRates`: geometric 3 x 3 blocks plus rank-1 terms through the
+//!   tension gradient), so the gradient is contracted with `T` once instead of forming the
+//!   eight 3 x 3 blocks of `A` first.
+//!
 //! Every step equals the dense 12 x 12 computation (conditioning with zero noise, Joseph
 //! form, `Pi`) up to round-off (`filter::tests`). The model is a rigid rod (bilateral): a slack
 //! rope is not modelled (see the crate's limitations); a body whose rope goes slack
@@ -45,7 +54,7 @@ use nalgebra::SMatrix;
 
 use super::settings::EkfSettings;
 use super::{pose_residual, Estimate};
-use crate::dynamics::{midpoint, Blocks, Dynamics, SHORT_STEP};
+use crate::dynamics::{midpoint, Dynamics, TetherRates, SHORT_STEP};
 use crate::error::{EstimationError, Result};
 use crate::measurement::ValidPose;
 use crate::sparse::{congruence_lower_into, mirror_lower, Square};
@@ -91,30 +100,17 @@ impl TangentBasis {
     /// The basis eliminating `dp_axis` and `dv_axis`; `None` when they cannot be solved
     /// for (never for a finite state on a tether of positive length).
     pub(super) fn new(c: &ConstraintJacobian, axis: usize) -> Option<Self> {
-        let dropped = [block::POSITION + axis, block::LINEAR_VELOCITY + axis];
-        let kept = *KEPT.get(axis)?;
-        let (a, b) = (c[(0, dropped[0])], c[(0, dropped[1])]);
-        let (d, e) = (c[(1, dropped[0])], c[(1, dropped[1])]);
-        let det = a * e - b * d;
-        if !(det.abs() > 1e-6 && det.is_finite()) {
-            return None;
-        }
-        let inv = 1.0 / det;
-        let mut eliminated = [[0.0; NT]; 2];
-        for (col, &i) in kept.iter().enumerate() {
-            let (u0, u1) = (c[(0, i)], c[(1, i)]);
-            eliminated[0][col] = -(e * u0 - b * u1) * inv;
-            eliminated[1][col] = -(a * u1 - d * u0) * inv;
-        }
-        eliminated
-            .iter()
-            .flatten()
-            .all(|x| x.is_finite())
-            .then_some(Self {
-                axis,
-                kept,
-                eliminated,
-            })
+        let eliminated = match axis {
+            0 => eliminated_rows::<0>(c),
+            1 => eliminated_rows::<1>(c),
+            2 => eliminated_rows::<2>(c),
+            _ => None,
+        }?;
+        Some(Self {
+            axis,
+            kept: *KEPT.get(axis)?,
+            eliminated,
+        })
     }
 
     /// The eliminated axis.
@@ -176,8 +172,9 @@ impl TangentBasis {
     /// along the step, the mean of this one and `next`'s (both eliminate the same axis;
     /// the basis is smooth in the state, so the mean is the midpoint's to `O(h^2)`).
     /// Row `i` of `A T` is `A[i, kept] + A[i, dp_k] m_0 + A[i, dv_k] m_1` (`m`: the
-    /// eliminated rows of `T_mid`).
-    fn rate_rows(&self, next: &Self, acc: &Blocks, alpha: &Blocks) -> [[f64; NT]; 5] {
+    /// eliminated rows of `T_mid`); with `A`'s rows in the factored form of
+    /// [`TetherRates`], the tension gradient is contracted with `T` once.
+    fn rate_rows(&self, next: &Self, rates: &TetherRates) -> [[f64; NT]; 5] {
         let mut m = [[0.0; NT]; 2];
         for ((m_r, a), b) in m.iter_mut().zip(&self.eliminated).zip(&next.eliminated) {
             for ((x, a), b) in m_r.iter_mut().zip(a).zip(b) {
@@ -185,9 +182,9 @@ impl TangentBasis {
             }
         }
         match self.axis {
-            0 => rate_rows_on::<0>(&m, acc, alpha),
-            1 => rate_rows_on::<1>(&m, acc, alpha),
-            _ => rate_rows_on::<2>(&m, acc, alpha),
+            0 => rate_rows_on::<0>(&m, rates),
+            1 => rate_rows_on::<1>(&m, rates),
+            _ => rate_rows_on::<2>(&m, rates),
         }
     }
 
@@ -295,31 +292,53 @@ impl TangentBasis {
         variances: &[f64; 6],
         gate: f64,
     ) -> Option<(bool, f64, [f64; NT])> {
-        let mut work = [[0.0; NT]; NT];
-        for (w, col) in work.iter_mut().zip(sigma.as_slice().chunks_exact(NT)) {
-            w.copy_from_slice(col);
-        }
-        let (d2, delta) = match self.axis {
-            0 => sequential_pose_update::<0>(&self.eliminated[0], &mut work, r, variances)?,
-            1 => sequential_pose_update::<1>(&self.eliminated[0], &mut work, r, variances)?,
-            _ => sequential_pose_update::<2>(&self.eliminated[0], &mut work, r, variances)?,
+        // In place on the columns of `sigma`; restored from the copy when the pose is gated
+        // or an update fails.
+        let before = *sigma;
+        let work = &mut sigma.data.0;
+        let fused = match self.axis {
+            0 => sequential_pose_update::<0>(&self.eliminated[0], work, r, variances),
+            1 => sequential_pose_update::<1>(&self.eliminated[0], work, r, variances),
+            _ => sequential_pose_update::<2>(&self.eliminated[0], work, r, variances),
+        };
+        let Some((d2, delta)) = fused else {
+            *sigma = before;
+            return None;
         };
         if d2 > gate {
+            *sigma = before;
             return Some((false, d2, delta));
-        }
-        for (j, (col, w)) in sigma
-            .as_mut_slice()
-            .chunks_exact_mut(NT)
-            .zip(&work)
-            .enumerate()
-        {
-            if let (Some(dst), Some(src)) = (col.get_mut(j..), w.get(j..)) {
-                dst.copy_from_slice(src);
-            }
         }
         mirror_lower(sigma);
         Some((true, d2, delta))
     }
+}
+
+/// The eliminated rows of [`TangentBasis`] for the axis `K`: `-C_d^-1 C_kept` with `C_d`
+/// the 2 x 2 block of `c` on `(dp_K, dv_K)`; `None` when `C_d` is (nearly) singular or an
+/// entry is not finite. `c` is read from its column-major storage at fixed offsets.
+fn eliminated_rows<const K: usize>(c: &ConstraintJacobian) -> Option<[[f64; NT]; 2]> {
+    let kept = KEPT.get(K).copied().unwrap_or(KEPT[2]);
+    let c: &[f64; 24] = c.as_slice().try_into().ok()?;
+    let (dp, dv) = (2 * (block::POSITION + K), 2 * (block::LINEAR_VELOCITY + K));
+    let (a, d) = (c.get(dp).copied()?, c.get(dp + 1).copied()?);
+    let (b, e) = (c.get(dv).copied()?, c.get(dv + 1).copied()?);
+    let det = a * e - b * d;
+    if !(det.abs() > 1e-6 && det.is_finite()) {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let mut rows = [[0.0; NT]; 2];
+    let mut sum = 0.0;
+    for (col, &i) in kept.iter().enumerate() {
+        let (u0, u1) = (c[2 * i], c[2 * i + 1]);
+        let (m0, m1) = (-(e * u0 - b * u1) * inv, -(a * u1 - d * u0) * inv);
+        rows[0][col] = m0;
+        rows[1][col] = m1;
+        sum += m0 + m1;
+    }
+    // A NaN or infinity in any entry makes the sum non-finite.
+    sum.is_finite().then_some(rows)
 }
 
 /// [`TangentBasis::pose_update`] for the eliminated axis `K` on the columns `work` of the
@@ -466,37 +485,52 @@ fn expand_on<const K: usize>(eliminated: &[[f64; NT]; 2], sigma: &Tangent, p: &m
 }
 
 /// [`TangentBasis::rate_rows`] for the eliminated axis `K`, with `m` the eliminated rows of
-/// the midpoint basis.
-fn rate_rows_on<const K: usize>(
-    m: &[[f64; NT]; 2],
-    acc: &Blocks,
-    alpha: &Blocks,
-) -> [[f64; NT]; 5] {
+/// the midpoint basis: `(d lambda) T` once, then each row's geometric part in tangent
+/// coordinates minus its direction's entry times it.
+fn rate_rows_on<const K: usize>(m: &[[f64; NT]; 2], rates: &TetherRates) -> [[f64; NT]; 5] {
     let axes = KEPT_AXES.get(K).copied().unwrap_or([0, 1]);
+    let mut gradient = [0.0; 12];
+    for (chunk, g) in gradient.chunks_exact_mut(3).zip(&rates.tension_gradient) {
+        chunk.copy_from_slice(g.as_slice());
+    }
+    let dl = in_tangent::<K>(m, &gradient);
+    let [g_p, g_t] = &rates.acc_geometry;
+    let [h_p, h_t, h_w] = &rates.alpha_geometry;
+    let zero = nalgebra::Matrix3::zeros();
+    let row = |blocks: [&nalgebra::Matrix3<f64>; 4], i: usize, direction: f64| {
+        let mut full = [0.0; 12];
+        for (chunk, block) in full.chunks_exact_mut(3).zip(blocks) {
+            for (c, x) in chunk.iter_mut().enumerate() {
+                *x = block[(i, c)];
+            }
+        }
+        let mut out = in_tangent::<K>(m, &full);
+        for (o, d) in out.iter_mut().zip(&dl) {
+            *o -= direction * d;
+        }
+        out
+    };
+    let (n, y) = (&rates.acc_direction, &rates.alpha_direction);
+    let acc = [g_p, g_t, &zero, &zero];
+    let alpha = [h_p, h_t, &zero, h_w];
     [
-        tangent_row::<K>(m, acc, axes[0]),
-        tangent_row::<K>(m, acc, axes[1]),
-        tangent_row::<K>(m, alpha, 0),
-        tangent_row::<K>(m, alpha, 1),
-        tangent_row::<K>(m, alpha, 2),
+        row(acc, axes[0], n[axes[0]]),
+        row(acc, axes[1], n[axes[1]]),
+        row(alpha, 0, y[0]),
+        row(alpha, 1, y[1]),
+        row(alpha, 2, y[2]),
     ]
 }
 
-/// Row `i` of `A T` for the rows `blocks` of `A` (3 x 3 blocks over `(p, theta, v,
-/// omega)`): `A[i, kept] + A[i, dp_K] m_0 + A[i, dv_K] m_1`.
+/// A row `a` of a map on the error coordinates composed with `T` (eliminated axis `K`,
+/// `m` the eliminated rows of `T`): `a[kept] + a[dp_K] m_0 + a[dv_K] m_1`.
 #[inline(always)]
-fn tangent_row<const K: usize>(m: &[[f64; NT]; 2], blocks: &Blocks, i: usize) -> [f64; NT] {
+fn in_tangent<const K: usize>(m: &[[f64; NT]; 2], a: &[f64; 12]) -> [f64; NT] {
     let kept = KEPT.get(K).copied().unwrap_or(KEPT[2]);
-    let mut full = [0.0; 12];
-    for (chunk, block) in full.chunks_exact_mut(3).zip(blocks) {
-        for (c, x) in chunk.iter_mut().enumerate() {
-            *x = block[(i, c)];
-        }
-    }
-    let (at_p, at_v) = (full[K], full[6 + K]);
+    let (at_p, at_v) = (a[K], a[6 + K]);
     let mut out = [0.0; NT];
     for (((o, &c), m0), m1) in out.iter_mut().zip(&kept).zip(&m[0]).zip(&m[1]) {
-        *o = full[c] + at_p * m0 + at_v * m1;
+        *o = a[c] + at_p * m0 + at_v * m1;
     }
     out
 }
@@ -620,6 +654,28 @@ pub(super) struct ProcessNoise {
     pub coupling: [f64; 12],
 }
 
+/// The tether filter's covariance as it carries it: on the tangent coordinates of the
+/// constraint at `state` (`P = T Sigma T^T`, [`TangentCovariance::expand`]). After a tether
+/// update this is the filter's covariance; the 12 x 12 one is formed when it is read.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct TangentCovariance {
+    /// The state whose tangent space this is.
+    pub state: RigidBodyState,
+    /// The tangent basis there.
+    pub basis: TangentBasis,
+    /// The covariance of the tangent coordinates.
+    pub sigma: Tangent,
+}
+
+impl TangentCovariance {
+    /// `P = T Sigma T^T`.
+    pub(super) fn expand(&self) -> Covariance {
+        let mut p = Covariance::zeros();
+        self.basis.expand_into(&self.sigma, &mut p);
+        p
+    }
+}
+
 /// What a tether step reads of the filter (borrowed apart from its estimate, which the
 /// update changes in place).
 pub(super) struct TetherStep<'a> {
@@ -627,8 +683,6 @@ pub(super) struct TetherStep<'a> {
     pub dynamics: &'a Dynamics,
     /// The filter settings.
     pub settings: &'a EkfSettings,
-    /// The basis at a state, reused when a step starts there.
-    pub cached: Option<&'a (RigidBodyState, TangentBasis)>,
 }
 
 impl TetherStep<'_> {
@@ -647,20 +701,25 @@ impl TetherStep<'_> {
 
     /// The prediction on the tangent space: the state at `t` and the basis there, with the
     /// covariance of its tangent coordinates written into `sigma` (an out-parameter: the
-    /// matrices are not moved through return values). `None` without a tether or when a
-    /// basis cannot be formed.
+    /// matrices are not moved through return values). The start's tangent covariance is
+    /// `cached` when that is at `est.state`, otherwise gathered from `est.covariance`.
+    /// `None` without a tether or when a basis cannot be formed.
     fn predict(
         &self,
         est: &Estimate,
+        cached: Option<&TangentCovariance>,
         t: f64,
         sigma: &mut Tangent,
     ) -> Option<(RigidBodyState, TangentBasis)> {
         let dt = t - est.t;
-        let basis = match self.cached {
-            Some((state, basis)) if *state == est.state => *basis,
+        let gathered;
+        let (basis, start) = match cached {
+            Some(cached) if cached.state == est.state => (cached.basis, &cached.sigma),
             _ => {
                 let c = self.dynamics.constraint_jacobian(&est.state)?;
-                TangentBasis::new(&c, TangentBasis::axis_of(&c))?
+                let basis = TangentBasis::new(&c, TangentBasis::axis_of(&c))?;
+                gathered = basis.gather(&est.covariance);
+                (basis, &gathered)
             }
         };
         let (n, h) = self.dynamics.steps(dt);
@@ -668,12 +727,11 @@ impl TetherStep<'_> {
             // One step: the reduced rate matrix at the midpoint, F_r = exp(h A_r) to
             // second order on the tangent coordinates.
             let raw = self.dynamics.rk4(&est.state, h);
-            let state = self.dynamics.project(&raw);
-            let c_next = self.dynamics.constraint_jacobian(&state)?;
+            let (state, c_next) = self.dynamics.project_with_constraint(&raw)?;
             let next = TangentBasis::new(&c_next, basis.axis())?;
             let mid = midpoint(&est.state, &raw);
-            let (acc, alpha) = self.dynamics.tether_rate_blocks(&mid)?;
-            let rows = basis.rate_rows(&next, &acc, &alpha);
+            let rates = self.dynamics.tether_rates_at(&mid)?;
+            let rows = basis.rate_rows(&next, &rates);
             let (f_rows, flow) = reduced_step_map(&rows, &mid.angular_velocity.cross_matrix(), h);
             (state, c_next, next, f_rows, flow)
         } else {
@@ -685,7 +743,7 @@ impl TetherStep<'_> {
             (state, c_next, next, f_rows, flow)
         };
         // The lower triangle; the noise below completes and mirrors it.
-        congruence_lower_into(&f_rows, &flow, &basis.gather(&est.covariance), sigma);
+        congruence_lower_into(&f_rows, &flow, start, sigma);
         next.add_conditioned_noise(sigma, &self.process_noise(dt), &c_next)?;
         Some((state, next))
     }
@@ -693,9 +751,14 @@ impl TetherStep<'_> {
     /// The tether's propagation on the tangent space (see the module documentation);
     /// `None` without a tether or when a basis cannot be formed (then the caller
     /// propagates the full covariance).
-    pub(super) fn propagate(&self, est: &Estimate, t: f64) -> Option<Estimate> {
+    pub(super) fn propagate(
+        &self,
+        est: &Estimate,
+        cached: Option<&TangentCovariance>,
+        t: f64,
+    ) -> Option<Estimate> {
         let mut sigma = Tangent::zeros();
-        let (state, basis) = self.predict(est, t, &mut sigma)?;
+        let (state, basis) = self.predict(est, cached, t, &mut sigma)?;
         let mut out = Estimate {
             t,
             state,
@@ -708,23 +771,27 @@ impl TetherStep<'_> {
     /// One tether update of `est` in place: prediction to the pose's time, gated pose
     /// update on the tangent space, projection of the state (the covariance expressed on
     /// the tangent space there). Returns whether the pose was fused (otherwise `est` is the
-    /// prediction), its squared Mahalanobis distance and the basis at the new state.
+    /// prediction) and its squared Mahalanobis distance. The new covariance is written
+    /// into `cache` only (as the tangent covariance at the new state, `est.covariance` is
+    /// not touched: the filter forms `T Sigma T^T` when it is read); `cache` is also the
+    /// start's tangent covariance when it lies at `est.state`.
     ///
     /// # Errors
     /// [`EstimationError::NumericalFailure`] when no basis can be formed (a non-finite
-    /// state) or the innovation covariance is not positive definite; `est` is then
-    /// unchanged.
+    /// state) or the innovation covariance is not positive definite; `est` and `cache`
+    /// are then unchanged.
     pub(super) fn update(
         &self,
         est: &mut Estimate,
+        cache: &mut Option<TangentCovariance>,
         pose: &ValidPose,
-    ) -> Result<(bool, f64, TangentBasis)> {
+    ) -> Result<(bool, f64)> {
         let failure = |step: &str| EstimationError::NumericalFailure {
             step: step.to_owned(),
         };
         let mut sigma = Tangent::zeros();
         let (predicted, basis) = self
-            .predict(est, pose.t, &mut sigma)
+            .predict(est, cache.as_ref(), pose.t, &mut sigma)
             .ok_or_else(|| failure("tether tangent space"))?;
         let (r, variances) = pose_residual(self.settings, &predicted, pose);
         let (accepted, d2, delta) = basis
@@ -733,23 +800,29 @@ impl TetherStep<'_> {
         if !accepted {
             est.t = pose.t;
             est.state = predicted;
-            basis.expand_into(&sigma, &mut est.covariance);
-            return Ok((false, d2, basis));
+            *cache = Some(TangentCovariance {
+                state: predicted,
+                basis,
+                sigma,
+            });
+            return Ok((false, d2));
         }
         let corrected = predicted.retract(&basis.tangent(&delta));
-        let state = self.dynamics.project(&corrected);
-        let next = self
-            .dynamics
-            .constraint_jacobian(&state)
-            .and_then(|c| TangentBasis::new(&c, basis.axis()))
+        let next = self.dynamics.project_with_constraint(&corrected);
+        let (state, next) = next
+            .and_then(|(state, c)| Some((state, TangentBasis::new(&c, basis.axis())?)))
             .ok_or_else(|| failure("tether tangent space"))?;
         if !state.is_finite() {
             return Err(failure("state update"));
         }
         est.t = pose.t;
         est.state = state;
-        next.expand_into(&sigma, &mut est.covariance);
-        Ok((true, d2, next))
+        *cache = Some(TangentCovariance {
+            state,
+            basis: next,
+            sigma,
+        });
+        Ok((true, d2))
     }
 }
 
@@ -902,10 +975,10 @@ mod tests {
         let raw = d.rk4(&start, h);
         let end = d.project(&raw);
         let mid = midpoint(&start, &raw);
-        let (Some(c), Some(c_end), Some((acc, alpha))) = (
+        let (Some(c), Some(c_end), Some(rates)) = (
             d.constraint_jacobian(&start),
             d.constraint_jacobian(&end),
-            d.tether_rate_blocks(&mid),
+            d.tether_rates_at(&mid),
         ) else {
             panic!("no constraint");
         };
@@ -916,7 +989,7 @@ mod tests {
             panic!("no basis");
         };
         let (rows, got) = reduced_step_map(
-            &basis.rate_rows(&next, &acc, &alpha),
+            &basis.rate_rows(&next, &rates),
             &mid.angular_velocity.cross_matrix(),
             h,
         );
