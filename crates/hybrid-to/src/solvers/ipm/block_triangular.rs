@@ -27,6 +27,28 @@ const PIVOT_TOLERANCE: f64 = 1e-13;
 
 const NONE: usize = usize::MAX;
 
+/// Calls `$f::<N>($args)` with the block size as a compile-time constant
+/// for blocks of up to 8 rows (`N = 0`: any size, read at run time). The
+/// kernels are the same code either way, so the arithmetic (and every
+/// result bit) is the same; a known size lets the compiler unroll the
+/// loops of the small blocks a transcription produces and drop their index
+/// checks.
+macro_rules! by_block_size {
+    ($size:expr, $f:ident($($arg:expr),* $(,)?)) => {
+        match $size {
+            1 => $f::<1>($($arg),*),
+            2 => $f::<2>($($arg),*),
+            3 => $f::<3>($($arg),*),
+            4 => $f::<4>($($arg),*),
+            5 => $f::<5>($($arg),*),
+            6 => $f::<6>($($arg),*),
+            7 => $f::<7>($($arg),*),
+            8 => $f::<8>($($arg),*),
+            _ => $f::<0>($($arg),*),
+        }
+    };
+}
+
 /// One diagonal block: its rows, the columns matched to them and its dense
 /// storage.
 #[derive(Debug, Clone)]
@@ -267,7 +289,7 @@ impl BlockTriangular {
             let a = &mut self.dense[b.offset..b.offset + size * size];
             let pivots = &mut self.pivots[start..start + size];
             let inv_diag = &mut self.inv_diag[start..start + size];
-            if !dense_lu(a, size, pivots, inv_diag) {
+            if !by_block_size!(size, dense_lu(a, size, pivots, inv_diag)) {
                 return false;
             }
             start += size;
@@ -288,7 +310,8 @@ impl BlockTriangular {
             }
             let a = &self.dense[b.offset..b.offset + size * size];
             let range = start..start + size;
-            lu_solve(a, &self.pivots[range.clone()], &self.inv_diag[range], rhs);
+            let (pivots, inv_diag) = (&self.pivots[range.clone()], &self.inv_diag[range]);
+            by_block_size!(size, lu_solve(a, pivots, inv_diag, rhs));
             for (&v, &c) in rhs.iter().zip(&b.cols) {
                 dx[c] = v;
             }
@@ -309,7 +332,8 @@ impl BlockTriangular {
                 *v = q[c];
             }
             let a = &self.dense[b.offset..b.offset + size * size];
-            lu_solve_transposed(a, &self.pivots[start..end], &self.inv_diag[start..end], rhs);
+            let (pivots, inv_diag) = (&self.pivots[start..end], &self.inv_diag[start..end]);
+            by_block_size!(size, lu_solve_transposed(a, pivots, inv_diag, rhs));
             for (t, (&v, &row)) in rhs.iter().zip(&b.rows).enumerate() {
                 y[row] = v;
                 for (c, coupling) in self.couplings.row(start + t) {
@@ -446,7 +470,17 @@ fn strong_components(
 /// (`P a = L U`, unit `L` below the diagonal); `pivots[k]` is the row
 /// swapped with `k`, `inv_diag[k]` the reciprocal of `U_kk` (the sweeps
 /// multiply by it). False on a (relatively) zero pivot or wrong lengths.
-fn dense_lu(a: &mut [f64], n: usize, pivots: &mut [usize], inv_diag: &mut [f64]) -> bool {
+///
+/// `N > 0` is the size known at compile time (it must equal `n`); `N = 0`
+/// reads it from `n`.
+#[inline(always)]
+fn dense_lu<const N: usize>(
+    a: &mut [f64],
+    n: usize,
+    pivots: &mut [usize],
+    inv_diag: &mut [f64],
+) -> bool {
+    let n = if N == 0 { n } else { N };
     if a.len() != n * n || pivots.len() != n || inv_diag.len() != n {
         return false;
     }
@@ -494,9 +528,13 @@ fn dense_lu(a: &mut [f64], n: usize, pivots: &mut [usize], inv_diag: &mut [f64])
 }
 
 /// Solves `a x = b` in place with the factor of [`dense_lu`] and the
-/// reciprocals of its pivots.
-fn lu_solve(a: &[f64], pivots: &[usize], inv_diag: &[f64], b: &mut [f64]) {
-    let n = pivots.len();
+/// reciprocals of its pivots (`N` as in [`dense_lu`]).
+#[inline(always)]
+fn lu_solve<const N: usize>(a: &[f64], pivots: &[usize], inv_diag: &[f64], b: &mut [f64]) {
+    let n = if N == 0 { pivots.len() } else { N };
+    if a.len() != n * n || pivots.len() != n || inv_diag.len() != n || b.len() != n {
+        return;
+    }
     for k in 0..n {
         b.swap(k, pivots[k]);
     }
@@ -517,9 +555,18 @@ fn lu_solve(a: &[f64], pivots: &[usize], inv_diag: &[f64], b: &mut [f64]) {
 }
 
 /// Solves `aᵀ x = b` in place with the factor of [`dense_lu`] and the
-/// reciprocals of its pivots (`aᵀ = Uᵀ Lᵀ P`).
-fn lu_solve_transposed(a: &[f64], pivots: &[usize], inv_diag: &[f64], b: &mut [f64]) {
-    let n = pivots.len();
+/// reciprocals of its pivots (`aᵀ = Uᵀ Lᵀ P`; `N` as in [`dense_lu`]).
+#[inline(always)]
+fn lu_solve_transposed<const N: usize>(
+    a: &[f64],
+    pivots: &[usize],
+    inv_diag: &[f64],
+    b: &mut [f64],
+) {
+    let n = if N == 0 { pivots.len() } else { N };
+    if a.len() != n * n || pivots.len() != n || inv_diag.len() != n || b.len() != n {
+        return;
+    }
     for i in 0..n {
         let mut s = b[i];
         for k in 0..i {
@@ -612,6 +659,42 @@ mod tests {
             let aty: f64 = (0..5).map(|i| a[i * 5 + j] * y[i]).sum();
             assert!((aty - b[j]).abs() < 1e-12, "column {j}: {aty} vs {}", b[j]);
         }
+    }
+
+    /// The kernels specialised to a compile-time size compute the same bits
+    /// as the run-time-size ones.
+    #[test]
+    fn fixed_size_kernels_match_the_dynamic_ones_bitwise() {
+        fn check<const N: usize>() {
+            let a0: Vec<f64> = (0..N * N)
+                .map(|k| ((k * 7 + 3) % 11) as f64 - 4.7 + if k % (N + 1) == 0 { 0.3 } else { 0.0 })
+                .collect();
+            let (mut a_fixed, mut a_dyn) = (a0.clone(), a0);
+            let (mut p_fixed, mut p_dyn) = (vec![0; N], vec![0; N]);
+            let (mut d_fixed, mut d_dyn) = (vec![0.0; N], vec![0.0; N]);
+            let ok_fixed = dense_lu::<N>(&mut a_fixed, N, &mut p_fixed, &mut d_fixed);
+            let ok_dyn = dense_lu::<0>(&mut a_dyn, N, &mut p_dyn, &mut d_dyn);
+            assert_eq!(ok_fixed, ok_dyn);
+            assert!(ok_fixed, "N = {N}: test matrix must be regular");
+            assert_eq!(p_fixed, p_dyn);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a_fixed), bits(&a_dyn));
+            let b0: Vec<f64> = (0..N).map(|i| 1.0 + 0.37 * i as f64).collect();
+            let (mut b_fixed, mut b_dyn) = (b0.clone(), b0.clone());
+            lu_solve::<N>(&a_fixed, &p_fixed, &d_fixed, &mut b_fixed);
+            lu_solve::<0>(&a_dyn, &p_dyn, &d_dyn, &mut b_dyn);
+            assert_eq!(bits(&b_fixed), bits(&b_dyn));
+            let (mut t_fixed, mut t_dyn) = (b0.clone(), b0);
+            lu_solve_transposed::<N>(&a_fixed, &p_fixed, &d_fixed, &mut t_fixed);
+            lu_solve_transposed::<0>(&a_dyn, &p_dyn, &d_dyn, &mut t_dyn);
+            assert_eq!(bits(&t_fixed), bits(&t_dyn));
+        }
+        check::<1>();
+        check::<2>();
+        check::<3>();
+        check::<5>();
+        check::<7>();
+        check::<8>();
     }
 
     #[test]
