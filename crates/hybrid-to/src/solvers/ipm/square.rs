@@ -401,8 +401,8 @@ fn newton(
                     &mut eval_time,
                 );
                 linear_time += t.elapsed();
-                if corrected {
-                    with_derivatives = false;
+                if let Some(derivatives) = corrected {
+                    with_derivatives = derivatives;
                     break;
                 }
             }
@@ -498,7 +498,10 @@ fn try_step(
 /// Second-order corrections of a rejected full step, as the
 /// interior-point method's (`J d = −c_soc`, `c_soc ← c_soc + c(x + d)`),
 /// with the same factor. On success `dx` holds the corrected step and
-/// `x_trial`, `c_trial` its point.
+/// `x_trial`, `c_trial` its point, and the result says whether `trial` holds
+/// the derivatives there too: the first correction, which is usually
+/// accepted, evaluates them with the values (a warm start's first step
+/// then needs no separate evaluation of the corrected point).
 fn second_order_correction(
     ws: &mut SquareWorkspace,
     factor: &mut BlockTriangular,
@@ -506,18 +509,24 @@ fn second_order_correction(
     (target, theta, theta_trial): (&[f64], f64, f64),
     max_soc: usize,
     eval_time: &mut Duration,
-) -> bool {
+) -> Option<bool> {
     ws.dx_full.copy_from_slice(&ws.dx);
     for ((soc, c), ct) in ws.c_soc.iter_mut().zip(&ws.c).zip(&ws.c_trial) {
         *soc = c + ct;
     }
     let mut theta_old = theta_trial;
-    for _ in 0..max_soc {
+    for k in 0..max_soc {
         factor.solve(&ws.c_soc, &mut ws.dx);
         ws.dx.iter_mut().for_each(|d| *d = -*d);
-        let theta_soc = try_step(ws, scaled, (target, &EvalRequest::values()), 1.0, eval_time);
+        let with_derivatives = k == 0;
+        let request = if with_derivatives {
+            EvalRequest::first_order()
+        } else {
+            EvalRequest::values()
+        };
+        let theta_soc = try_step(ws, scaled, (target, &request), 1.0, eval_time);
         if theta_soc <= (1.0 - ARMIJO) * theta {
-            return true;
+            return Some(with_derivatives);
         }
         if theta_soc > KAPPA_SOC * theta_old {
             break;
@@ -528,7 +537,7 @@ fn second_order_correction(
         }
     }
     ws.dx.copy_from_slice(&ws.dx_full);
-    false
+    None
 }
 
 /// `c = g − target`.
