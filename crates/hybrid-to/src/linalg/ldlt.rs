@@ -3,7 +3,7 @@
 
 use super::ordering::{amd_order, block_respecting_order, NodeClass};
 use super::symbolic::{PermutedUpper, NONE};
-use super::{Inertia, LinSolveError, SymmetricFactor, SymmetricPattern};
+use super::{max_abs, Inertia, LinSolveError, SymmetricFactor, SymmetricPattern};
 use std::cell::RefCell;
 
 /// Sparse `P K Pᵀ = L D Lᵀ` with a unit lower-triangular `L` and a diagonal
@@ -273,14 +273,14 @@ impl SymmetricFactor for SimplicialLdlt {
         self.factored = false;
         self.zero_pivot_node = None;
         self.row_max.iter_mut().for_each(|m| *m = 0.0);
-        for (k, &v) in values.iter().enumerate() {
+        let entries = values.iter().zip(&self.entry_slot).zip(&self.entry_rows);
+        for (k, ((&v, &slot), &(r, c))) in entries.enumerate() {
             if !v.is_finite() {
                 return Err(LinSolveError::NonFinite(k));
             }
-            self.a_values[self.entry_slot[k]] = v;
-            let (r, c) = self.entry_rows[k];
-            self.row_max[r] = self.row_max[r].max(v.abs());
-            self.row_max[c] = self.row_max[c].max(v.abs());
+            self.a_values[slot] = v;
+            self.row_max[r] = max_abs(self.row_max[r], v);
+            self.row_max[c] = max_abs(self.row_max[c], v);
         }
         let inertia = self.numeric();
         self.factored = inertia.zero == 0;

@@ -72,6 +72,20 @@ pub mod symmetric;
 mod test_support;
 
 pub use ldlt::SimplicialLdlt;
+
+/// `max(m, |v|)` for a running maximum `m` that started at `+0`: the same
+/// value as `m.max(v.abs())` (a NaN `v` is skipped by both), in one
+/// comparison instead of `f64::max`'s NaN handling, which dominated the
+/// norm loops of the solvers.
+#[inline(always)]
+pub(crate) fn max_abs(m: f64, v: f64) -> f64 {
+    let a = v.abs();
+    if a > m {
+        a
+    } else {
+        m
+    }
+}
 pub use supernodal::{SupernodalLdlt, SupernodalSettings};
 pub use symmetric::SymmetricPattern;
 

@@ -25,6 +25,8 @@ pub(crate) const MAX_BLOCK: usize = 64;
 /// A pivot at most this fraction of its block's largest entry counts as zero.
 const PIVOT_TOLERANCE: f64 = 1e-13;
 
+use crate::linalg::max_abs;
+
 const NONE: usize = usize::MAX;
 
 /// Calls `$f::<N>($args)` with the block size as a compile-time constant
@@ -484,7 +486,7 @@ fn dense_lu<const N: usize>(
     if a.len() != n * n || pivots.len() != n || inv_diag.len() != n {
         return false;
     }
-    let scale = a.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+    let scale = a.iter().fold(0.0f64, |s, &v| max_abs(s, v));
     if !(scale.is_finite() && scale > 0.0) {
         return false;
     }

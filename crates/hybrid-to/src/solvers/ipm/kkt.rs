@@ -13,7 +13,8 @@ use super::layout::Layout;
 use super::settings::KktFactorisation;
 use crate::linalg::ordering::NodeClass;
 use crate::linalg::{
-    Inertia, LinSolveError, SimplicialLdlt, SupernodalLdlt, SymmetricFactor, SymmetricPattern,
+    max_abs, Inertia, LinSolveError, SimplicialLdlt, SupernodalLdlt, SymmetricFactor,
+    SymmetricPattern,
 };
 use crate::nlp::NlpDims;
 use std::collections::HashMap;
@@ -485,7 +486,7 @@ impl Kkt {
             Some(f) => f.solve_in_place(rhs)?,
             None => self.factor.solve_in_place(rhs)?,
         }
-        let scale = 1.0 + self.rhs_copy.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let scale = 1.0 + self.rhs_copy.iter().fold(0.0f64, |a, &v| max_abs(a, v));
         let mut previous_worst = f64::INFINITY;
         let nw = self.nw;
         for _ in 0..max_refinement {
@@ -505,7 +506,7 @@ impl Kkt {
                 );
                 for ((r, b), x) in r.iter_mut().zip(b).zip(x) {
                     *r = b - (*r - static_part * x);
-                    worst = worst.max(r.abs());
+                    worst = max_abs(worst, *r);
                 }
             }
             // Converged, or stagnating (refinement cannot do better than

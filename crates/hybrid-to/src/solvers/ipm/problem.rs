@@ -1,6 +1,7 @@
 //! The problem as the IPM core sees it: cached dimensions and bounds, an
 //! evaluation that checks finiteness, and gradient-based scaling.
 
+use crate::linalg::max_abs;
 use crate::nlp::{
     first_non_finite, EvalError, EvalOutput, EvalRequest, HessianRequest, Nlp, NlpBounds, NlpDims,
 };
@@ -109,7 +110,7 @@ fn row_maxima(m: usize, rows: &[usize], values: &[f64]) -> Vec<f64> {
             flush(current, &mut row_max);
             current = (r, 0.0);
         }
-        current.1 = current.1.max(v.abs());
+        current.1 = max_abs(current.1, *v);
     }
     flush(current, &mut row_max);
     row_max

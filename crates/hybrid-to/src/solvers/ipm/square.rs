@@ -35,6 +35,7 @@ use super::filter::KAPPA_SOC;
 use super::log::IterationRecord;
 use super::problem::{IpmProblem, ScaledNlp};
 use super::settings::IpmSettings;
+use crate::linalg::max_abs;
 use crate::nlp::{EvalOutput, EvalRequest, Iterate, Nlp, NlpBounds, NlpDims};
 use crate::solution::{KktErrors, Solution, SolveStatus, Timings};
 use std::time::{Duration, Instant};
@@ -433,7 +434,7 @@ fn newton(
         record.alpha_pr = alpha;
         record.alpha_du = 1.0;
         record.ls = trials;
-        record.step_norm = ws.dx.iter().fold(0.0f64, |a, d| a.max(d.abs()));
+        record.step_norm = ws.dx.iter().fold(0.0f64, |a, &d| max_abs(a, d));
         full_steps = trials == 1 && alpha == 1.0;
         iter += 1;
         if restored {
@@ -575,12 +576,12 @@ fn multipliers_and_measures(
     let dual = ws
         .free_cols
         .iter()
-        .fold(0.0f64, |a, &i| a.max(ws.aty[i].abs()));
-    let primal = ws.c.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        .fold(0.0f64, |a, &i| max_abs(a, ws.aty[i]));
+    let primal = ws.c.iter().fold(0.0f64, |a, &v| max_abs(a, v));
     let violation =
         ws.c.iter()
             .zip(&scaled.constraint_scale)
-            .fold(0.0f64, |a, (c, s)| a.max(c.abs() / s));
+            .fold(0.0f64, |a, (c, s)| max_abs(a, c / s));
     let count = (ws.y.len() + 2 * scaled.dims().n).max(1) as f64;
     let y_sum: f64 = ws.y.iter().map(|v| v.abs()).sum();
     let s_d = (y_sum / count).max(S_MAX) / S_MAX;

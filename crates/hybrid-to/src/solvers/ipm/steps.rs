@@ -4,7 +4,7 @@
 use super::kkt::KktInput;
 use super::layout::Layout;
 use super::workspace::Workspace;
-use crate::linalg::LinSolveError;
+use crate::linalg::{max_abs, LinSolveError};
 use crate::nlp::NlpDims;
 
 /// Iterative-refinement steps allowed per KKT solve (it stops early when
@@ -32,7 +32,7 @@ pub(crate) fn theta(c: &[f64]) -> f64 {
 
 /// `‖v‖∞`.
 pub(crate) fn norm_inf(v: &[f64]) -> f64 {
-    v.iter().fold(0.0f64, |a, x| a.max(x.abs()))
+    v.iter().fold(0.0f64, |a, &x| max_abs(a, x))
 }
 
 /// `out = Aᵀ y` with `A = [J −E]` (fixed columns skipped).
@@ -219,13 +219,13 @@ pub(crate) fn kkt_errors(ws: &mut Workspace, mu: f64) -> Errors {
             gf + ws.aty[i] - ws.zl[i] + ws.zu[i]
         };
         ws.grad_lag[i] = g;
-        dual = dual.max(g.abs());
+        dual = max_abs(dual, g);
         if layout.has_lower[i] {
-            compl = compl.max(((ws.w[i] - layout.lower[i]) * ws.zl[i] - mu).abs());
+            compl = max_abs(compl, (ws.w[i] - layout.lower[i]) * ws.zl[i] - mu);
             z_sum += ws.zl[i].abs();
         }
         if layout.has_upper[i] {
-            compl = compl.max(((layout.upper[i] - ws.w[i]) * ws.zu[i] - mu).abs());
+            compl = max_abs(compl, (layout.upper[i] - ws.w[i]) * ws.zu[i] - mu);
             z_sum += ws.zu[i].abs();
         }
     }
