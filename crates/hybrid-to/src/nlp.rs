@@ -257,6 +257,15 @@ pub trait Nlp {
         None
     }
 
+    /// True promises that the objective is constant (`∇f ≡ 0` at every
+    /// `x`, e.g. an initial value problem posed as a feasibility problem).
+    /// A solver may then skip derivative evaluations that would only serve
+    /// the multipliers `y` (which are zero). Default `false`: nothing is
+    /// assumed.
+    fn objective_is_constant(&self) -> bool {
+        false
+    }
+
     /// Fills the bounds; `out`'s vectors are resized by the callee.
     fn bounds(&self, out: &mut NlpBounds);
 

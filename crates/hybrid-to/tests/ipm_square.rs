@@ -210,3 +210,22 @@ fn structure_ids_are_per_problem_and_a_shared_solver_matches_fresh_ones() {
         assert_eq!(a.x, b.x);
     }
 }
+
+#[test]
+fn constant_objectives_are_recognised_structurally() {
+    // No cost term (the reference IVPs, an equation): constant.
+    let graph = ExprGraph::new();
+    assert!(ivp::swing_ivp(&graph, &ivp::swing_state(20.0)).objective_is_constant());
+    let mut equation = one_equation(|x| x.square() - 2.0, 1.0);
+    assert!(equation.objective_is_constant());
+    // A real cost: not constant.
+    assert!(!linear_square().objective_is_constant());
+    // The square path's values-only last step still returns the solution
+    // and (zero) multipliers of a constant objective.
+    let mut ipm = solver(true);
+    let s = ipm.solve(&mut equation);
+    assert_eq!(s.status, SolveStatus::Solved);
+    approx::assert_abs_diff_eq!(s.x[0], 2.0f64.sqrt(), epsilon = 1e-9);
+    assert!(s.lambda.iter().all(|&l| l == 0.0));
+    assert!(square_stats(&ipm));
+}

@@ -717,6 +717,12 @@ impl Nlp for Problem {
         Some(self.structure_id)
     }
 
+    /// No symbolic gradient entry (the cost terms folded to a constant)
+    /// and no custom cost term.
+    fn objective_is_constant(&self) -> bool {
+        self.grad_vars.is_empty() && !self.customs.iter().any(|c| c.cost)
+    }
+
     fn bounds(&self, out: &mut NlpBounds) {
         out.x_lower.clone_from(&self.x_lower);
         out.x_upper.clone_from(&self.x_upper);

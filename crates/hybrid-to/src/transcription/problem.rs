@@ -432,6 +432,10 @@ impl<M: Mode> Nlp for TrajectoryProblem<M> {
         self.problem.structure_id()
     }
 
+    fn objective_is_constant(&self) -> bool {
+        self.problem.objective_is_constant()
+    }
+
     fn bounds(&self, out: &mut NlpBounds) {
         self.problem.bounds(out);
         out.x_lower.clone_from(&self.x_lower);

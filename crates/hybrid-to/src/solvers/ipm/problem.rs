@@ -56,6 +56,12 @@ impl<'a> ScaledNlp<'a> {
         }
     }
 
+    /// Whether the user's problem promises a constant objective
+    /// ([`Nlp::objective_is_constant`]).
+    pub fn objective_is_constant(&self) -> bool {
+        self.nlp.objective_is_constant()
+    }
+
     /// Gives back the structure passed to [`ScaledNlp::new`].
     pub fn into_dims(self) -> NlpDims {
         self.dims

@@ -304,7 +304,25 @@ fn newton(
     let mut record = IterationRecord::default();
     let mut watchdog = Watchdog::Ready;
     let mut restored = false;
+    let constant_objective = scaled.objective_is_constant();
+    // Scaled `‖c‖∞` of the previous iterate (the convergence prediction).
+    let mut previous_primal = f64::INFINITY;
+    // The current iterate came from a values-only evaluation: its
+    // derivatives are evaluated only if it has not converged.
+    let mut derivatives_pending = false;
     loop {
+        if derivatives_pending {
+            derivatives_pending = false;
+            let measures = multipliers_and_measures(ws, factor, scaled);
+            if !converged(&measures, s, scaled.objective_scale)
+                && eval_timed(scaled, &ws.x, &first, &mut ws.cur, &mut eval_time).is_err()
+            {
+                return SquareOutcome::Fallback {
+                    iterations: iter,
+                    reason: "evaluation error",
+                };
+            }
+        }
         // With a constant objective `y = 0` needs no factor, and the
         // converged iterate none at all.
         let t = Instant::now();
@@ -325,10 +343,7 @@ fn newton(
         record.inf_pr = measures.primal;
         record.inf_du = measures.dual;
         ws.log.push(record);
-        let status = if measures.overall <= s.tol
-            && measures.dual / scaled.objective_scale <= s.dual_inf_tol
-            && measures.violation <= s.constr_viol_tol
-        {
+        let status = if converged(&measures, s, scaled.objective_scale) {
             Some(SolveStatus::Solved)
         } else if iter >= s.max_iter {
             Some(SolveStatus::MaxIterations)
@@ -370,6 +385,22 @@ fn newton(
         // After a full step was accepted, the next one likely is too: its
         // trial evaluation then brings the derivatives for the next iterate.
         let mut with_derivatives = full_steps || matches!(watchdog, Watchdog::Active(_));
+        // With a constant objective the converged iterate needs only its
+        // values: when Newton's quadratic rate (`‖c⁺‖ ≈ ‖c‖³ / ‖c⁻‖²` from
+        // the last two iterates) predicts `‖c⁺‖ ≤ 10 tol`, the full step's
+        // trial evaluates values only, and the derivatives follow only if
+        // the iterate has not converged. Optimistic by 10 because a wrong
+        // guess costs one value evaluation and a right one saves the
+        // derivatives (about twice that); the model is rough after a
+        // corrected step (the warm swing: 6e-8 predicted, 9e-10 reached).
+        let lazy = constant_objective
+            && with_derivatives
+            && measures.primal < previous_primal
+            && measures.primal.powi(3) <= 10.0 * s.tol * previous_primal.powi(2);
+        if lazy {
+            with_derivatives = false;
+        }
+        previous_primal = measures.primal;
         loop {
             trials += 1;
             let request = if with_derivatives { first } else { values };
@@ -446,6 +477,11 @@ fn newton(
         std::mem::swap(&mut ws.c, &mut ws.c_trial);
         if with_derivatives {
             std::mem::swap(&mut ws.cur, &mut ws.trial);
+        } else if lazy && trials == 1 && alpha == 1.0 && watchdog == Watchdog::Ready {
+            // The trial's values; a constant objective's gradient is zero
+            // in every buffer, and the Jacobian waits for the test above.
+            std::mem::swap(&mut ws.cur, &mut ws.trial);
+            derivatives_pending = true;
         } else if eval_timed(scaled, &ws.x, &first, &mut ws.cur, &mut eval_time).is_err() {
             return SquareOutcome::Fallback {
                 iterations: iter,
@@ -453,6 +489,14 @@ fn newton(
             };
         }
     }
+}
+
+/// The termination test (scaled KKT error, dual infeasibility and unscaled
+/// violation).
+fn converged(measures: &Measures, s: &IpmSettings, objective_scale: f64) -> bool {
+    measures.overall <= s.tol
+        && measures.dual / objective_scale <= s.dual_inf_tol
+        && measures.violation <= s.constr_viol_tol
 }
 
 /// Keeps the current iterate (with `θ`) as the watchdog's checkpoint.
