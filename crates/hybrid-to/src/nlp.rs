@@ -266,6 +266,13 @@ pub trait Nlp {
         false
     }
 
+    /// True promises that [`Nlp::eval`] returns an error whenever a
+    /// requested output is not finite, so that a solver need not scan the
+    /// outputs again. Default `false`: the solvers check.
+    fn outputs_checked_finite(&self) -> bool {
+        false
+    }
+
     /// Fills the bounds; `out`'s vectors are resized by the callee.
     fn bounds(&self, out: &mut NlpBounds);
 

@@ -229,3 +229,20 @@ fn constant_objectives_are_recognised_structurally() {
     assert!(s.lambda.iter().all(|&l| l == 0.0));
     assert!(square_stats(&ipm));
 }
+
+#[test]
+fn model_problems_check_their_own_outputs() {
+    // The promise behind `outputs_checked_finite`: a non-finite output is
+    // an error of the model's `eval`, so the solver's second scan may go.
+    let mut p = one_equation(|x| x.ln(), -1.0);
+    assert!(p.outputs_checked_finite());
+    let dims = p.dims();
+    let mut out = hybrid_to::EvalOutput::new(&dims);
+    let request = hybrid_to::EvalRequest::first_order();
+    assert!(p.eval(&[-1.0], &request, &mut out).is_err());
+    assert!(p.eval(&[2.0], &request, &mut out).is_ok());
+    // And the solver still reports the failure instead of a solution.
+    let mut ipm = solver(true);
+    let s = ipm.solve(&mut p);
+    assert_ne!(s.status, SolveStatus::Solved);
+}

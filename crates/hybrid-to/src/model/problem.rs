@@ -723,6 +723,12 @@ impl Nlp for Problem {
         self.grad_vars.is_empty() && !self.customs.iter().any(|c| c.cost)
     }
 
+    /// `eval` ends with a finiteness check of every requested output
+    /// (custom terms included), which names the offending term.
+    fn outputs_checked_finite(&self) -> bool {
+        true
+    }
+
     fn bounds(&self, out: &mut NlpBounds) {
         out.x_lower.clone_from(&self.x_lower);
         out.x_upper.clone_from(&self.x_upper);

@@ -436,6 +436,10 @@ impl<M: Mode> Nlp for TrajectoryProblem<M> {
         self.problem.objective_is_constant()
     }
 
+    fn outputs_checked_finite(&self) -> bool {
+        self.problem.outputs_checked_finite()
+    }
+
     fn bounds(&self, out: &mut NlpBounds) {
         self.problem.bounds(out);
         out.x_lower.clone_from(&self.x_lower);

@@ -237,7 +237,11 @@ impl IpmProblem for ScaledNlp<'_> {
                 message: "the problem resized its output buffers".to_string(),
             });
         }
-        check_outputs(x, request, out)?;
+        // A problem that checks its own outputs has already failed on a
+        // non-finite one.
+        if !self.nlp.outputs_checked_finite() {
+            check_outputs(x, request, out)?;
+        }
         self.scale_output(request, out);
         Ok(())
     }
