@@ -1,6 +1,7 @@
 //! The problem as the IPM core sees it: cached dimensions and bounds, an
 //! evaluation that checks finiteness, and gradient-based scaling.
 
+use crate::linalg::max_abs;
 use crate::nlp::{
     first_non_finite, EvalError, EvalOutput, EvalRequest, HessianRequest, Nlp, NlpBounds, NlpDims,
 };
@@ -53,6 +54,12 @@ impl<'a> ScaledNlp<'a> {
             lambda_buffer: vec![0.0; m],
             unit_scaling: true,
         }
+    }
+
+    /// Whether the user's problem promises a constant objective
+    /// ([`Nlp::objective_is_constant`]).
+    pub fn objective_is_constant(&self) -> bool {
+        self.nlp.objective_is_constant()
     }
 
     /// Gives back the structure passed to [`ScaledNlp::new`].
@@ -109,7 +116,7 @@ fn row_maxima(m: usize, rows: &[usize], values: &[f64]) -> Vec<f64> {
             flush(current, &mut row_max);
             current = (r, 0.0);
         }
-        current.1 = current.1.max(v.abs());
+        current.1 = max_abs(current.1, *v);
     }
     flush(current, &mut row_max);
     row_max
@@ -230,7 +237,11 @@ impl IpmProblem for ScaledNlp<'_> {
                 message: "the problem resized its output buffers".to_string(),
             });
         }
-        check_outputs(x, request, out)?;
+        // A problem that checks its own outputs has already failed on a
+        // non-finite one.
+        if !self.nlp.outputs_checked_finite() {
+            check_outputs(x, request, out)?;
+        }
         self.scale_output(request, out);
         Ok(())
     }

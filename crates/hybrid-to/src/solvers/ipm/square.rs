@@ -35,6 +35,7 @@ use super::filter::KAPPA_SOC;
 use super::log::IterationRecord;
 use super::problem::{IpmProblem, ScaledNlp};
 use super::settings::IpmSettings;
+use crate::linalg::max_abs;
 use crate::nlp::{EvalOutput, EvalRequest, Iterate, Nlp, NlpBounds, NlpDims};
 use crate::solution::{KktErrors, Solution, SolveStatus, Timings};
 use std::time::{Duration, Instant};
@@ -303,7 +304,25 @@ fn newton(
     let mut record = IterationRecord::default();
     let mut watchdog = Watchdog::Ready;
     let mut restored = false;
+    let constant_objective = scaled.objective_is_constant();
+    // Scaled `‖c‖∞` of the previous iterate (the convergence prediction).
+    let mut previous_primal = f64::INFINITY;
+    // The current iterate came from a values-only evaluation: its
+    // derivatives are evaluated only if it has not converged.
+    let mut derivatives_pending = false;
     loop {
+        if derivatives_pending {
+            derivatives_pending = false;
+            let measures = multipliers_and_measures(ws, factor, scaled);
+            if !converged(&measures, s, scaled.objective_scale)
+                && eval_timed(scaled, &ws.x, &first, &mut ws.cur, &mut eval_time).is_err()
+            {
+                return SquareOutcome::Fallback {
+                    iterations: iter,
+                    reason: "evaluation error",
+                };
+            }
+        }
         // With a constant objective `y = 0` needs no factor, and the
         // converged iterate none at all.
         let t = Instant::now();
@@ -324,10 +343,7 @@ fn newton(
         record.inf_pr = measures.primal;
         record.inf_du = measures.dual;
         ws.log.push(record);
-        let status = if measures.overall <= s.tol
-            && measures.dual / scaled.objective_scale <= s.dual_inf_tol
-            && measures.violation <= s.constr_viol_tol
-        {
+        let status = if converged(&measures, s, scaled.objective_scale) {
             Some(SolveStatus::Solved)
         } else if iter >= s.max_iter {
             Some(SolveStatus::MaxIterations)
@@ -369,6 +385,22 @@ fn newton(
         // After a full step was accepted, the next one likely is too: its
         // trial evaluation then brings the derivatives for the next iterate.
         let mut with_derivatives = full_steps || matches!(watchdog, Watchdog::Active(_));
+        // With a constant objective the converged iterate needs only its
+        // values: when Newton's quadratic rate (`‖c⁺‖ ≈ ‖c‖³ / ‖c⁻‖²` from
+        // the last two iterates) predicts `‖c⁺‖ ≤ 10 tol`, the full step's
+        // trial evaluates values only, and the derivatives follow only if
+        // the iterate has not converged. Optimistic by 10 because a wrong
+        // guess costs one value evaluation and a right one saves the
+        // derivatives (about twice that); the model is rough after a
+        // corrected step (the warm swing: 6e-8 predicted, 9e-10 reached).
+        let lazy = constant_objective
+            && with_derivatives
+            && measures.primal < previous_primal
+            && measures.primal.powi(3) <= 10.0 * s.tol * previous_primal.powi(2);
+        if lazy {
+            with_derivatives = false;
+        }
+        previous_primal = measures.primal;
         loop {
             trials += 1;
             let request = if with_derivatives { first } else { values };
@@ -401,8 +433,8 @@ fn newton(
                     &mut eval_time,
                 );
                 linear_time += t.elapsed();
-                if corrected {
-                    with_derivatives = false;
+                if let Some(derivatives) = corrected {
+                    with_derivatives = derivatives;
                     break;
                 }
             }
@@ -433,7 +465,7 @@ fn newton(
         record.alpha_pr = alpha;
         record.alpha_du = 1.0;
         record.ls = trials;
-        record.step_norm = ws.dx.iter().fold(0.0f64, |a, d| a.max(d.abs()));
+        record.step_norm = ws.dx.iter().fold(0.0f64, |a, &d| max_abs(a, d));
         full_steps = trials == 1 && alpha == 1.0;
         iter += 1;
         if restored {
@@ -445,6 +477,11 @@ fn newton(
         std::mem::swap(&mut ws.c, &mut ws.c_trial);
         if with_derivatives {
             std::mem::swap(&mut ws.cur, &mut ws.trial);
+        } else if lazy && trials == 1 && alpha == 1.0 && watchdog == Watchdog::Ready {
+            // The trial's values; a constant objective's gradient is zero
+            // in every buffer, and the Jacobian waits for the test above.
+            std::mem::swap(&mut ws.cur, &mut ws.trial);
+            derivatives_pending = true;
         } else if eval_timed(scaled, &ws.x, &first, &mut ws.cur, &mut eval_time).is_err() {
             return SquareOutcome::Fallback {
                 iterations: iter,
@@ -452,6 +489,14 @@ fn newton(
             };
         }
     }
+}
+
+/// The termination test (scaled KKT error, dual infeasibility and unscaled
+/// violation).
+fn converged(measures: &Measures, s: &IpmSettings, objective_scale: f64) -> bool {
+    measures.overall <= s.tol
+        && measures.dual / objective_scale <= s.dual_inf_tol
+        && measures.violation <= s.constr_viol_tol
 }
 
 /// Keeps the current iterate (with `θ`) as the watchdog's checkpoint.
@@ -498,7 +543,10 @@ fn try_step(
 /// Second-order corrections of a rejected full step, as the
 /// interior-point method's (`J d = −c_soc`, `c_soc ← c_soc + c(x + d)`),
 /// with the same factor. On success `dx` holds the corrected step and
-/// `x_trial`, `c_trial` its point.
+/// `x_trial`, `c_trial` its point, and the result says whether `trial` holds
+/// the derivatives there too: the first correction, which is usually
+/// accepted, evaluates them with the values (a warm start's first step
+/// then needs no separate evaluation of the corrected point).
 fn second_order_correction(
     ws: &mut SquareWorkspace,
     factor: &mut BlockTriangular,
@@ -506,18 +554,24 @@ fn second_order_correction(
     (target, theta, theta_trial): (&[f64], f64, f64),
     max_soc: usize,
     eval_time: &mut Duration,
-) -> bool {
+) -> Option<bool> {
     ws.dx_full.copy_from_slice(&ws.dx);
     for ((soc, c), ct) in ws.c_soc.iter_mut().zip(&ws.c).zip(&ws.c_trial) {
         *soc = c + ct;
     }
     let mut theta_old = theta_trial;
-    for _ in 0..max_soc {
+    for k in 0..max_soc {
         factor.solve(&ws.c_soc, &mut ws.dx);
         ws.dx.iter_mut().for_each(|d| *d = -*d);
-        let theta_soc = try_step(ws, scaled, (target, &EvalRequest::values()), 1.0, eval_time);
+        let with_derivatives = k == 0;
+        let request = if with_derivatives {
+            EvalRequest::first_order()
+        } else {
+            EvalRequest::values()
+        };
+        let theta_soc = try_step(ws, scaled, (target, &request), 1.0, eval_time);
         if theta_soc <= (1.0 - ARMIJO) * theta {
-            return true;
+            return Some(with_derivatives);
         }
         if theta_soc > KAPPA_SOC * theta_old {
             break;
@@ -528,7 +582,7 @@ fn second_order_correction(
         }
     }
     ws.dx.copy_from_slice(&ws.dx_full);
-    false
+    None
 }
 
 /// `c = g − target`.
@@ -566,12 +620,12 @@ fn multipliers_and_measures(
     let dual = ws
         .free_cols
         .iter()
-        .fold(0.0f64, |a, &i| a.max(ws.aty[i].abs()));
-    let primal = ws.c.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        .fold(0.0f64, |a, &i| max_abs(a, ws.aty[i]));
+    let primal = ws.c.iter().fold(0.0f64, |a, &v| max_abs(a, v));
     let violation =
         ws.c.iter()
             .zip(&scaled.constraint_scale)
-            .fold(0.0f64, |a, (c, s)| a.max(c.abs() / s));
+            .fold(0.0f64, |a, (c, s)| max_abs(a, c / s));
     let count = (ws.y.len() + 2 * scaled.dims().n).max(1) as f64;
     let y_sum: f64 = ws.y.iter().map(|v| v.abs()).sum();
     let s_d = (y_sum / count).max(S_MAX) / S_MAX;
