@@ -21,14 +21,18 @@
 //!   feed-forward and a dual-arm IK with the iiwa 14's joint limits, reporting the
 //!   joint-velocity ratio to the limits.
 //! - [`system`]: the closed loop with the simulated world (observe at 250 Hz, first
-//!   plan after 0.1 s, warm re-plans until contact, control at 1 kHz), its records,
-//!   `catch.json` and `commands.json`; joints go through a [`JointLink`] (directly,
-//!   or through FRI in the `catch_fri` example).
+//!   plan after 0.1 s, warm re-plans until contact, control at 1 kHz; in contact the
+//!   pads follow the object's measured drift along the normals and press harder while
+//!   it slides, see [`ContactAdjustment`]), its records, `catch.json` and
+//!   `commands.json`; joints go through a [`JointLink`] (directly, or through FRI in
+//!   the `catch_fri` example).
 //! - [`timeline`]: per-module timings and the `timing_ms` block of `catch.json`.
 //!
 //! # Limitations
 //! - The contact time and contacts are selected once, at the first plan, unless
 //!   [`PerceptionSettings::refresh_on_replan`](perception::PerceptionSettings::refresh_on_replan) is set.
+//! - The plan is not re-made in contact: after the first touch the pads follow the last
+//!   plan, adjusted only along the contact normals.
 //! - The feed-forward assumes the pad's effective mass is known
 //!   ([`ControlSettings::effective_mass_kg`](control::ControlSettings::effective_mass_kg)).
 

@@ -23,8 +23,9 @@
 //!      + w_a Σ ‖Δẋ‖²/dT  [+ Σ_mode w_K,mode (M_d α²)² T_mode
 //!      + Σ_k w_n (n·(ẋ⁻_k − ċ_k))² + w_t ‖(ẋ⁻_k − ċ_k)_t‖²]     ℓ = Σ_k w_v‖ẋ_k‖² + w_F‖F_k‖²
 //! s.t. trapezoidal pad approach ending at the contact point (velocity jump
-//!      ẋ⁻ → ċ at t_c), pads outside the predicted contact faces and inside
-//!      the workspace spheres, |ẋ| ≤ v_max; trapezoidal object dynamics
+//!      ẋ⁻ → ċ at t_c), pads outside the predicted contact faces and the
+//!      predicted box (rounded, at the knots) and inside the workspace
+//!      spheres, |ẋ| ≤ v_max; trapezoidal object dynamics
 //!      in contact with gravity, the pads' forces and the environment
 //!      (tether tension T ≥ 0 with the length held, or drag); F_N ≥ 0,
 //!      |f₁|, |f₂| ≤ μ/√2 F_N (the pyramid inside the cone: linear, no
