@@ -479,28 +479,46 @@ fn landing_excess(plan: &Plan, config: &PlannerConfig) -> f64 {
     worst
 }
 
-/// Warm re-plans every 4 ms of a swing, from 0.6 s to 0.05 s before contact (the
-/// pipeline's first plan comes 0.78 s ahead), each from the previous plan's pad state;
-/// returns the last plan.
-fn replanned_swing(config: &PlannerConfig) -> Plan {
-    let input = swing_input_ahead(0.6);
+/// Plans `input`, then re-plans warm every 4 ms until `before_contact` seconds before
+/// its contact time, each from the last kept plan's pad state; a re-plan is kept when
+/// `keep(plan, its input)` says so. Returns the first and the last kept plan.
+fn replan_every_4ms(
+    config: &PlannerConfig,
+    input: &PlanningInput,
+    before_contact: f64,
+    mut keep: impl FnMut(&Plan, &PlanningInput) -> bool,
+) -> (Plan, Plan) {
     let mut planner =
         Planner::new(config.clone(), PlannerVariant::Aware).unwrap_or_else(|e| panic!("{e}"));
-    let mut plan = planner.plan(&input).unwrap_or_else(|e| panic!("{e}"));
+    let first = planner.plan(input).unwrap_or_else(|e| panic!("{e}"));
     let predictor = Predictor::new(
         &input.body,
         &input.environment,
         &PredictorSettings::default(),
     )
     .unwrap_or_else(|e| panic!("{e}"));
+    let mut plan = first.clone();
     let mut t = input.t0;
-    while t + 0.004 < input.contact_time_guess - 0.05 {
+    while t + 0.004 < input.contact_time_guess - before_contact {
         t += 0.004;
-        let next = shifted_input(&input, &predictor, &plan, t);
-        plan = planner.plan(&next).unwrap_or_else(|e| panic!("{e}"));
-        assert!(plan.stats.warm && plan.stats.converged, "{:?}", plan.stats);
+        let next = shifted_input(input, &predictor, &plan, t);
+        let replan = planner.plan(&next).unwrap_or_else(|e| panic!("{e}"));
+        if keep(&replan, &next) {
+            plan = replan;
+        }
     }
-    plan
+    (first, plan)
+}
+
+/// Warm re-plans every 4 ms of a swing, from 0.6 s to 0.05 s before contact (the
+/// pipeline's first plan comes 0.78 s ahead), each from the previous plan's pad state;
+/// returns the last plan.
+fn replanned_swing(config: &PlannerConfig) -> Plan {
+    let (_, last) = replan_every_4ms(config, &swing_input_ahead(0.6), 0.05, |plan, _| {
+        assert!(plan.stats.warm && plan.stats.converged, "{:?}", plan.stats);
+        true
+    });
+    last
 }
 
 #[test]
@@ -575,30 +593,18 @@ fn approach_overlap(plan: &Plan, input: &PlanningInput, config: &PlannerConfig) 
 }
 
 /// Warm re-plans every 4 ms of the thrown box from 0.3 s until 0.1 s before contact,
-/// each from the previous plan's pad state; the deepest overlap over all of them.
+/// each from the previous converged plan's pad state; the deepest overlap over all of
+/// them.
 fn replanned_throw_overlap(config: &PlannerConfig) -> f64 {
     let input = thrown_box_input(0.3);
-    let mut planner =
-        Planner::new(config.clone(), PlannerVariant::Aware).unwrap_or_else(|e| panic!("{e}"));
-    let mut plan = planner.plan(&input).unwrap_or_else(|e| panic!("{e}"));
-    let predictor = Predictor::new(
-        &input.body,
-        &input.environment,
-        &PredictorSettings::default(),
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
-    let mut worst = approach_overlap(&plan, &input, config);
-    let mut t = input.t0;
-    while t + 0.004 < input.contact_time_guess - 0.1 {
-        t += 0.004;
-        let next = shifted_input(&input, &predictor, &plan, t);
-        let replan = planner.plan(&next).unwrap_or_else(|e| panic!("{e}"));
-        if replan.stats.converged {
-            plan = replan;
-            worst = worst.max(approach_overlap(&plan, &next, config));
+    let mut worst = f64::NEG_INFINITY;
+    let (first, _) = replan_every_4ms(config, &input, 0.1, |plan, next| {
+        if plan.stats.converged {
+            worst = worst.max(approach_overlap(plan, next, config));
         }
-    }
-    worst
+        plan.stats.converged
+    });
+    worst.max(approach_overlap(&first, &input, config))
 }
 
 #[test]
