@@ -19,6 +19,7 @@
 
 use std::time::Instant;
 
+use estimation::RigidBodyState;
 use iiwa_driver::JointVector;
 use nalgebra::{Isometry3, Translation3, Vector3};
 use rand::SeedableRng;
@@ -63,8 +64,8 @@ pub struct SystemSettings {
     /// pads move with the object from first contact, but they cannot follow a 1.9 m/s
     /// swing, so the object slides along the pads; each pad then presses harder, by
     /// this gain times the estimated tangential speed of its contact point relative to
-    /// it, so that friction stops the slide before the pad runs off the face. Default
-    /// 50. 0 disables it.
+    /// it, so that friction stops the slide before the pad runs off the face. Applies
+    /// with [`Self::object_feedback`]. Default 50. 0 disables it.
     pub slip_squeeze_gain_ns_m: f64,
     /// Cap of that extra squeeze per pad (N, ≥ 0). Default 150.
     pub slip_squeeze_max_n: f64,
@@ -526,12 +527,12 @@ impl<L: JointLink> CatchingSystem<L> {
         }
         let tick = match &self.plan {
             Some(plan) => {
-                let offsets = if self.in_contact && self.settings.object_feedback {
+                let adjust = if self.in_contact && self.settings.object_feedback {
                     self.contact_adjustments(plan, t)
                 } else {
                     None
                 };
-                self.controller.tick_following(plan, t, offsets.as_ref())?
+                self.controller.tick_following(plan, t, adjust.as_ref())?
             }
             None => {
                 let mut hold = self.controller.hold_setpoints(t);
@@ -593,10 +594,10 @@ impl<L: JointLink> CatchingSystem<L> {
         Ok(tick)
     }
 
-    /// Per arm, the normal part (along the planned contact normal) of the displacement
-    /// of its contact point from the plan's object pose at `t` to the estimated one
-    /// (the newest estimate), times [`FOLLOW_GAIN`]; `None` without an estimate or
-    /// planned object samples.
+    /// Per arm, how its in-contact samples change: the normal part (along the planned
+    /// contact normal) of the displacement of its contact point from the plan's object
+    /// pose at `t` to the estimated one (the newest estimate), times [`FOLLOW_GAIN`],
+    /// and the slip squeeze; `None` without an estimate or planned object samples.
     fn contact_adjustments(&self, plan: &Plan, t: f64) -> Option<[ContactAdjustment; 2]> {
         let estimate = self.perception.estimate()?;
         let planned = plan.object_pose_at(t)?;
@@ -609,7 +610,8 @@ impl<L: JointLink> CatchingSystem<L> {
             let delta = measured.transform_point(&point) - planned.transform_point(&point);
             let normal = planned.rotation * arm.contact_normal_body;
             adjust.offset = normal * (normal.dot(&delta) * FOLLOW_GAIN);
-            let squeeze = self.slip_squeeze(k, &measured, &point, &normal);
+            let contact_arm = measured.transform_point(&point).coords - s.position;
+            let squeeze = self.slip_squeeze(k, s, &contact_arm, &normal);
             if squeeze > 0.0 {
                 adjust.extra_force = normal * squeeze;
                 adjust.min_stiffness =
@@ -620,25 +622,24 @@ impl<L: JointLink> CatchingSystem<L> {
     }
 
     /// The extra squeeze of pad `k` (N, [`SystemSettings::slip_squeeze_gain_ns_m`]):
-    /// gain times the estimated tangential speed of its contact point relative to it,
-    /// capped.
+    /// gain times the tangential speed of its contact point (at `contact_arm` from the
+    /// CoM of the estimated `state`) relative to the pad, capped. The pad's velocity is
+    /// the measured one (here the world's pad state, on hardware the forward kinematics
+    /// of the measured joints), as for the planner's arm starts.
     fn slip_squeeze(
         &self,
         k: usize,
-        measured: &Isometry3<f64>,
-        point_body: &nalgebra::Point3<f64>,
+        state: &RigidBodyState,
+        contact_arm: &Vector3<f64>,
         normal: &Vector3<f64>,
     ) -> f64 {
-        let gain = self.settings.slip_squeeze_gain_ns_m;
-        let (Some(estimate), Ok(pad)) = (self.perception.estimate(), self.world.pad_state(k))
-        else {
+        let Ok(pad) = self.world.pad_state(k) else {
             return 0.0;
         };
-        let s = &estimate.state;
-        let arm = measured.transform_point(point_body).coords - s.position;
-        let slip = s.linear_velocity + s.angular_velocity.cross(&arm) - pad.velocity;
+        let slip = state.linear_velocity + state.angular_velocity.cross(contact_arm) - pad.velocity;
         let tangential = slip - normal * normal.dot(&slip);
-        let force = (gain * tangential.norm()).min(self.settings.slip_squeeze_max_n);
+        let force = (self.settings.slip_squeeze_gain_ns_m * tangential.norm())
+            .min(self.settings.slip_squeeze_max_n);
         if force.is_finite() {
             force
         } else {
