@@ -255,7 +255,7 @@ pub(crate) fn prepare(
 const INACTIVE_PLANE_DEPTH: f64 = 10.0;
 
 /// Clearance offset of an approach knot where the object is no obstacle: the
-/// constraint `‖b/h‖₆ − 1 + offset ≥ 0` cannot bind.
+/// constraint `‖b/h‖₁₀ − 1 + offset ≥ 0` cannot bind.
 const OPEN_CLEARANCE: f64 = 10.0;
 
 /// Closing-speed cap where the landing does not apply (m/s): never binds.
@@ -281,12 +281,8 @@ impl Prepared {
         };
         let contact = self.approach.last().copied().unwrap_or(input.object_state);
         put(param::POS, contact.position.as_slice());
-        for i in 0..3 {
-            put(
-                param::ROT + 3 * i,
-                self.rotation.row(i).transpose().as_slice(),
-            );
-        }
+        // Row-major: the transpose's column-major storage.
+        put(param::ROT, self.rotation.transpose().as_slice());
         put(param::VEL, contact.linear_velocity.as_slice());
         put(param::OMEGA, self.omega_body.as_slice());
         for (k, (c, start)) in self.contacts.iter().zip(&input.arms).enumerate() {
@@ -348,9 +344,7 @@ impl Prepared {
             let at = layout.obstacle(n) - layout.params;
             put(at, s.position.as_slice());
             let r = s.orientation.to_rotation_matrix().into_inner();
-            for i in 0..3 {
-                put(at + 3 + 3 * i, r.row(i).transpose().as_slice());
-            }
+            put(at + 3, r.transpose().as_slice());
             let offset = if config.avoid_object {
                 0.0
             } else {
