@@ -95,6 +95,12 @@ pub(crate) struct Kkt {
     /// Static regularisation in use (0: none, block-respecting order).
     static_reg: f64,
     residual: Vec<f64>,
+    /// `|K| |x|` of the refinement's last product (the size of the terms
+    /// each residual entry is computed from).
+    magnitude: Vec<f64>,
+    /// Most entries in one row of `K` (the pattern's, diagonal included):
+    /// the length of the longest sum a residual entry is.
+    longest_row: usize,
     rhs_copy: Vec<f64>,
     /// Counters since the last [`Self::reset`].
     pub stats: KktStats,
@@ -159,6 +165,7 @@ impl Kkt {
             }
         }
         let pattern = SymmetricPattern { dim, rows, cols };
+        let longest_row = longest_row(&pattern);
         let mut factor = SimplicialLdlt::new();
         // All nodes primal: plain AMD, which the static regularisation
         // makes safe (see `STATIC_REGULARISATION`).
@@ -182,6 +189,8 @@ impl Kkt {
             detect_degeneracy: false,
             static_reg: STATIC_REGULARISATION,
             residual: vec![0.0; dim],
+            magnitude: vec![0.0; dim],
+            longest_row,
             rhs_copy: vec![0.0; dim],
             stats: KktStats {
                 analyses: 1,
@@ -454,16 +463,18 @@ impl Kkt {
         }
     }
 
-    /// `residual = K x` for the assembled values. The pattern stores the
-    /// diagonal first (entry `i` is `(i, i)`), then the off-diagonal
-    /// entries; the sums run in the pattern's order, as
+    /// `residual = K x` and `magnitude = |K| |x|` for the assembled values.
+    /// The pattern stores the diagonal first (entry `i` is `(i, i)`), then
+    /// the off-diagonal entries; the sums run in the pattern's order, as
     /// [`SymmetricPattern::symmetric_matvec`] does, without its per-entry
     /// branch and range checks.
     fn matvec(&mut self, x: &[f64]) {
         let dim = self.nw + self.m;
-        let y = &mut self.residual;
-        for ((yi, &v), &xi) in y.iter_mut().zip(&self.values[..dim]).zip(x) {
+        let (y, size) = (&mut self.residual, &mut self.magnitude);
+        let diagonal = y.iter_mut().zip(size.iter_mut());
+        for (((yi, si), &v), &xi) in diagonal.zip(&self.values[..dim]).zip(x) {
             *yi = v * xi;
+            *si = yi.abs();
         }
         let p = &self.pattern;
         for ((&r, &c), &v) in p.rows[dim..]
@@ -471,8 +482,11 @@ impl Kkt {
             .zip(&p.cols[dim..])
             .zip(&self.values[dim..])
         {
-            y[r] += v * x[c];
-            y[c] += v * x[r];
+            let (to_r, to_c) = (v * x[c], v * x[r]);
+            y[r] += to_r;
+            y[c] += to_c;
+            size[r] += to_r.abs();
+            size[c] += to_c.abs();
         }
     }
 
@@ -487,6 +501,10 @@ impl Kkt {
             None => self.factor.solve_in_place(rhs)?,
         }
         let scale = 1.0 + self.rhs_copy.iter().fold(0.0f64, |a, &v| max_abs(a, v));
+        // A residual entry summed from k terms of sizes t_j carries a rounding
+        // error of up to about k ε Σ|t_j|: below that (for the largest row)
+        // refinement only stirs rounding noise.
+        let noise = self.longest_row as f64 * f64::EPSILON;
         let mut previous_worst = f64::INFINITY;
         let nw = self.nw;
         for _ in 0..max_refinement {
@@ -494,24 +512,31 @@ impl Kkt {
             // r = b − (K x − S x) with the static part S = ±ε, primal rows
             // then dual rows (no per-row branch).
             let mut worst = 0.0f64;
+            let mut largest_terms = 0.0f64;
             let parts = [
                 (0..nw, self.static_reg),
                 (nw..self.residual.len(), -self.static_reg),
             ];
             for (range, static_part) in parts {
-                let (r, b, x) = (
+                let (r, size, b, x) = (
                     &mut self.residual[range.clone()],
+                    &self.magnitude[range.clone()],
                     &self.rhs_copy[range.clone()],
                     &rhs[range],
                 );
-                for ((r, b), x) in r.iter_mut().zip(b).zip(x) {
+                for (((r, size), b), x) in r.iter_mut().zip(size).zip(b).zip(x) {
                     *r = b - (*r - static_part * x);
                     worst = max_abs(worst, *r);
+                    largest_terms = largest_terms.max(size + b.abs());
                 }
             }
-            // Converged, or stagnating (refinement cannot do better than
-            // the conditioning allows).
-            if worst <= 1e-14 * scale || worst > 0.5 * previous_worst {
+            // Converged, down to the rounding noise of the residual itself,
+            // or stagnating (refinement cannot do better than the
+            // conditioning allows).
+            if worst <= 1e-14 * scale
+                || worst <= noise * largest_terms
+                || worst > 0.5 * previous_worst
+            {
                 break;
             }
             previous_worst = worst;
@@ -527,6 +552,23 @@ impl Kkt {
         }
         Ok(())
     }
+}
+
+/// Most entries in one row of the symmetric `pattern` (both triangles,
+/// diagonal included).
+fn longest_row(pattern: &SymmetricPattern) -> usize {
+    let mut count = vec![0usize; pattern.dim];
+    for (&r, &c) in pattern.rows.iter().zip(&pattern.cols) {
+        if let Some(n) = count.get_mut(r) {
+            *n += 1;
+        }
+        if r != c {
+            if let Some(n) = count.get_mut(c) {
+                *n += 1;
+            }
+        }
+    }
+    count.into_iter().max().unwrap_or(0)
 }
 
 /// The data a KKT matrix is assembled from.
