@@ -463,30 +463,40 @@ impl Kkt {
         }
     }
 
-    /// `residual = K x` and `magnitude = |K| |x|` for the assembled values.
-    /// The pattern stores the diagonal first (entry `i` is `(i, i)`), then
-    /// the off-diagonal entries; the sums run in the pattern's order, as
-    /// [`SymmetricPattern::symmetric_matvec`] does, without its per-entry
-    /// branch and range checks.
-    fn matvec(&mut self, x: &[f64]) {
+    /// `residual = K x` for the assembled values, and `magnitude = |K| |x|`
+    /// too if `with_magnitude`. The pattern stores the diagonal first (entry
+    /// `i` is `(i, i)`), then the off-diagonal entries; the sums run in the
+    /// pattern's order, as [`SymmetricPattern::symmetric_matvec`] does,
+    /// without its per-entry branch and range checks.
+    fn matvec(&mut self, x: &[f64], with_magnitude: bool) {
         let dim = self.nw + self.m;
         let (y, size) = (&mut self.residual, &mut self.magnitude);
-        let diagonal = y.iter_mut().zip(size.iter_mut());
-        for (((yi, si), &v), &xi) in diagonal.zip(&self.values[..dim]).zip(x) {
-            *yi = v * xi;
-            *si = yi.abs();
-        }
         let p = &self.pattern;
-        for ((&r, &c), &v) in p.rows[dim..]
+        let off_diagonal = p.rows[dim..]
             .iter()
             .zip(&p.cols[dim..])
-            .zip(&self.values[dim..])
-        {
-            let (to_r, to_c) = (v * x[c], v * x[r]);
-            y[r] += to_r;
-            y[c] += to_c;
-            size[r] += to_r.abs();
-            size[c] += to_c.abs();
+            .zip(&self.values[dim..]);
+        if with_magnitude {
+            let diagonal = y.iter_mut().zip(size.iter_mut());
+            for (((yi, si), &v), &xi) in diagonal.zip(&self.values[..dim]).zip(x) {
+                *yi = v * xi;
+                *si = yi.abs();
+            }
+            for ((&r, &c), &v) in off_diagonal {
+                let (to_r, to_c) = (v * x[c], v * x[r]);
+                y[r] += to_r;
+                y[c] += to_c;
+                size[r] += to_r.abs();
+                size[c] += to_c.abs();
+            }
+        } else {
+            for ((yi, &v), &xi) in y.iter_mut().zip(&self.values[..dim]).zip(x) {
+                *yi = v * xi;
+            }
+            for ((&r, &c), &v) in off_diagonal {
+                y[r] += v * x[c];
+                y[c] += v * x[r];
+            }
         }
     }
 
@@ -503,40 +513,41 @@ impl Kkt {
         let scale = 1.0 + self.rhs_copy.iter().fold(0.0f64, |a, &v| max_abs(a, v));
         // A residual entry summed from k terms of sizes t_j carries a rounding
         // error of up to about k ε Σ|t_j|: below that (for the largest row)
-        // refinement only stirs rounding noise.
+        // refinement only stirs rounding noise. The sizes are taken at the
+        // first solution; the corrections hardly change them.
         let noise = self.longest_row as f64 * f64::EPSILON;
+        let mut noise_floor = 0.0;
         let mut previous_worst = f64::INFINITY;
         let nw = self.nw;
-        for _ in 0..max_refinement {
-            self.matvec(rhs);
+        for step in 0..max_refinement {
+            self.matvec(rhs, step == 0);
+            if step == 0 {
+                let sizes = self.magnitude.iter().zip(&self.rhs_copy);
+                let largest = sizes.fold(0.0f64, |a, (s, b)| a.max(s + b.abs()));
+                noise_floor = noise * largest;
+            }
             // r = b − (K x − S x) with the static part S = ±ε, primal rows
             // then dual rows (no per-row branch).
             let mut worst = 0.0f64;
-            let mut largest_terms = 0.0f64;
             let parts = [
                 (0..nw, self.static_reg),
                 (nw..self.residual.len(), -self.static_reg),
             ];
             for (range, static_part) in parts {
-                let (r, size, b, x) = (
+                let (r, b, x) = (
                     &mut self.residual[range.clone()],
-                    &self.magnitude[range.clone()],
                     &self.rhs_copy[range.clone()],
                     &rhs[range],
                 );
-                for (((r, size), b), x) in r.iter_mut().zip(size).zip(b).zip(x) {
+                for ((r, b), x) in r.iter_mut().zip(b).zip(x) {
                     *r = b - (*r - static_part * x);
                     worst = max_abs(worst, *r);
-                    largest_terms = largest_terms.max(size + b.abs());
                 }
             }
             // Converged, down to the rounding noise of the residual itself,
             // or stagnating (refinement cannot do better than the
             // conditioning allows).
-            if worst <= 1e-14 * scale
-                || worst <= noise * largest_terms
-                || worst > 0.5 * previous_worst
-            {
+            if worst <= 1e-14 * scale || worst <= noise_floor || worst > 0.5 * previous_worst {
                 break;
             }
             previous_worst = worst;
