@@ -12,8 +12,10 @@
 //! Defaults: `swing`, 10 trials, 2 threads (runs are independent and spread over the
 //! threads; each run's timing figures are wall clock, so they grow with the threads
 //! sharing the cores, but the simulated outcome does not), `target/figures/ablation`. Writes `ablation.json`
-//! (`{"trials", "aware": {"success_rate", "median_peak_force_n"}, "agnostic": {...}}`,
-//! the peak force of a trial being the larger of the two arms' peaks) and
+//! (`{"trials", "aware": {"success_rate", "median_peak_force_n"}, "agnostic": {...},
+//! "runs": [{"trial", "seed", "planner", "caught", "outcome", "peak_force_n",
+//! "contact_speed_m_s"}]}`, the peak force of a trial being the larger of the two arms'
+//! peaks; a run repeats with `catch --scenario S --randomise --seed SEED`) and
 //! `ablation.svg` (peak force per trial for both planners, caught filled, missed hollow).
 //! `--settings` reads a JSON `SystemSettings` (missing top-level fields take their
 //! defaults), `--planner-config` a JSON `PlannerConfig` (missing fields take their
@@ -42,14 +44,28 @@ struct Ablation {
     trials: usize,
     aware: VariantSummary,
     agnostic: VariantSummary,
+    /// Every run, in trial order (aware before agnostic).
+    runs: Vec<Trial>,
 }
 
-/// One trial of one planner: (caught, peak force).
-type Trial = (bool, f64);
+/// One trial of one planner.
+#[derive(Debug, Clone, Serialize)]
+struct Trial {
+    trial: usize,
+    /// `catch --scenario S --randomise --seed SEED` repeats it.
+    seed: u64,
+    planner: &'static str,
+    caught: bool,
+    /// `caught`, or the judge's failure (`BouncedOff`, `NotStopped`, `Dropped`, ...).
+    outcome: String,
+    /// The larger of the two arms' peaks (N).
+    peak_force_n: f64,
+    contact_speed_m_s: f64,
+}
 
 fn summarise(trials: &[Trial]) -> VariantSummary {
-    let caught = trials.iter().filter(|t| t.0).count();
-    let peaks: Vec<f64> = trials.iter().map(|t| t.1).collect();
+    let caught = trials.iter().filter(|t| t.caught).count();
+    let peaks: Vec<f64> = trials.iter().map(|t| t.peak_force_n).collect();
     VariantSummary {
         success_rate: if trials.is_empty() {
             0.0
@@ -146,9 +162,18 @@ fn main() -> Result<()> {
                             variants[v].name(),
                             run.report.contact_speed_m_s
                         );
+                        let record = Trial {
+                            trial,
+                            seed,
+                            planner: variants[v].name(),
+                            caught: run.report.caught,
+                            outcome,
+                            peak_force_n: peak,
+                            contact_speed_m_s: run.report.contact_speed_m_s,
+                        };
                         if let Ok(mut d) = done.lock() {
                             if let Some(slot) = d.get_mut(i) {
-                                *slot = Some((run.report.caught, peak));
+                                *slot = Some(record);
                             }
                         }
                     }
@@ -169,6 +194,7 @@ fn main() -> Result<()> {
         trials,
         aware: summarise(&results[0]),
         agnostic: summarise(&results[1]),
+        runs: results.iter().flatten().cloned().collect(),
     };
     println!(
         "ablation: scenario {}, {trials} randomised trials",
@@ -206,7 +232,12 @@ fn plot(path: &Path, scenario: &str, results: &[Vec<Trial>; 2]) -> Result<()> {
     let root = SVGBackend::new(path, (900, 420)).into_drawing_area();
     root.fill(&WHITE)?;
     let n = results[0].len().max(1);
-    let f_max = results.iter().flatten().map(|t| t.1).fold(1.0, f64::max) * 1.1;
+    let f_max = results
+        .iter()
+        .flatten()
+        .map(|t| t.peak_force_n)
+        .fold(1.0, f64::max)
+        * 1.1;
     let mut chart = ChartBuilder::on(&root)
         .caption(
             format!("peak contact force per trial ({scenario})"),
@@ -225,12 +256,12 @@ fn plot(path: &Path, scenario: &str, results: &[Vec<Trial>; 2]) -> Result<()> {
         let offset = if v == 0 { -0.15 } else { 0.15 };
         chart
             .draw_series(results[v].iter().enumerate().map(|(i, t)| {
-                let style = if t.0 {
+                let style = if t.caught {
                     color.filled()
                 } else {
                     color.stroke_width(2)
                 };
-                Circle::new((i as f64 + offset, t.1), 5, style)
+                Circle::new((i as f64 + offset, t.peak_force_n), 5, style)
             }))?
             .label(name)
             .legend(move |(x, y)| Circle::new((x + 10, y), 5, color.filled()));
