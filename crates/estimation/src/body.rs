@@ -89,6 +89,8 @@ impl BodyModel {
 #[derive(Debug, Clone)]
 pub(crate) struct PreparedBody {
     pub mass: f64,
+    /// `1 / mass`, so that the models multiply instead of dividing.
+    pub inv_mass: f64,
     pub gravity: Vector3<f64>,
     pub half_extents: Vector3<f64>,
     /// Inertia and its inverse, body frame.
@@ -109,6 +111,7 @@ impl PreparedBody {
         };
         Ok(Self {
             mass: body.mass,
+            inv_mass: 1.0 / body.mass,
             gravity: body.gravity,
             half_extents: body.dimensions * 0.5,
             inertia,

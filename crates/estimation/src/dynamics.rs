@@ -275,10 +275,11 @@ impl Dynamics {
         let rw = r * t.attachment;
         let d = x.p + rw - t.anchor;
         let len = d.norm().max(1e-12);
-        let n = d / len;
+        let inv_len = 1.0 / len;
+        let n = d * inv_len;
         let c = x.w.cross(&rw);
         let a_dot = x.v + c;
-        let inv_mass = 1.0 / self.body.mass;
+        let inv_mass = self.body.inv_mass;
         let (k, alpha0, alpha_per_lambda, n_alpha0_r) = match &self.body.inertia {
             Some((i, inv)) => {
                 let wb = r.tr_mul(&x.w);
@@ -297,7 +298,7 @@ impl Dynamics {
         let b = n.dot(&self.body.gravity)
             + n_alpha0_r
             + n.dot(&x.w.cross(&c))
-            + a_dot.norm_squared() / len;
+            + a_dot.norm_squared() * inv_len;
         let lambda = b / k;
         (
             self.body.gravity - n * (lambda * inv_mass),
@@ -317,7 +318,7 @@ impl Dynamics {
         if len < 1e-12 {
             return *s;
         }
-        let n = d / len;
+        let n = d * (1.0 / len);
         let mut out = *s;
         out.position += n * (t.length - len);
         let a_dot = out.linear_velocity + out.angular_velocity.cross(&rw);

@@ -194,6 +194,15 @@ pub(crate) fn mirror_lower<const N: usize>(a: &mut Square<N>) {
     }
 }
 
+/// Copies the strict upper triangle of `a` onto the lower one (the diagonal is kept).
+pub(crate) fn mirror_upper<const N: usize>(a: &mut Square<N>) {
+    for j in 0..N {
+        for i in (j + 1)..N {
+            a[(i, j)] = a[(j, i)];
+        }
+    }
+}
+
 /// Columns `J` and `J + 1` of `a b` from row `J` on, as column updates
 /// `acc += a[:, k] b[k, j]` over the rows `J..N` only. `J` is a constant so that the row
 /// range is fixed at compile time (vectorised, no bounds to test); nothing for `J >= N`.

@@ -165,8 +165,8 @@ pub(crate) struct ProjectionRows {
 struct TetherGeometry {
     /// World lever `r = R a_b` (m).
     rw: Vector3<f64>,
-    /// `d = p + r - anchor` (m).
-    d: Vector3<f64>,
+    /// `|d|` with `d = p + r - anchor` (m, at least 1e-12).
+    len: f64,
     /// `n = d / |d|`.
     n: Vector3<f64>,
     /// Attachment-point velocity `da/dt = v + omega x r` (m/s).
@@ -180,11 +180,12 @@ impl TetherGeometry {
     fn new(t: &Tether, s: &RigidBodyState) -> Self {
         let rw = s.orientation * t.attachment;
         let d = s.position + rw - t.anchor;
-        let n = d / d.norm().max(1e-12);
+        let len = d.norm().max(1e-12);
+        let n = d * (1.0 / len);
         let a_dot = s.linear_velocity + s.angular_velocity.cross(&rw);
         Self {
             rw,
-            d,
+            len,
             n,
             a_dot,
             rate: n.dot(&a_dot),
@@ -197,9 +198,9 @@ impl TetherGeometry {
     /// `C = [[n, r x n, 0, 0], [g, r x g + r x (n x omega), n, r x n]]` for
     /// `g = (I - n n^T) da/dt / |d|`.
     fn constraint_jacobian(&self) -> SMatrix<f64, 2, 12> {
-        let len = self.d.norm().max(1e-12);
+        let len = self.len;
         let n = &self.n;
-        let g = (self.a_dot - n * self.rate) / len;
+        let g = (self.a_dot - n * self.rate) * (1.0 / len);
         let rxn = self.rw.cross(n);
         let mut c = SMatrix::<f64, 2, 12>::zeros();
         let row_theta = self.rw.cross(&g) + self.rw.cross(&n.cross(&self.omega));
@@ -358,19 +359,20 @@ impl Dynamics {
     /// [`Dynamics::tether_blocks`] in the factored form of [`TetherRates`].
     fn tether_rates(&self, t: &Tether, r: &Matrix3<f64>, s: &RigidBodyState) -> TetherRates {
         let (p, v, w) = (&s.position, &s.linear_velocity, &s.angular_velocity);
-        let m = self.body.mass;
+        let inv_m = self.body.inv_mass;
         let g = &self.body.gravity;
         let id = Matrix3::identity();
         let rw = r * t.attachment;
         let d = p + rw - t.anchor;
         let len = d.norm().max(1e-12);
-        let n = d / len;
+        let inv_len = 1.0 / len;
+        let n = d * inv_len;
         let a_dot = v + w.cross(&rw);
         let (alpha0, a0_theta, a0_omega) = euler_terms(self.body.inertia.as_ref(), r, w);
         let rxn = rw.cross(&n);
         let rx = rw.cross_matrix();
         // d n = np dp + nt dtheta; d(da/dt)/dtheta = -[omega]x [r]x.
-        let np = (id - n * n.transpose()) / len;
+        let np = (id - n * n.transpose()) * inv_len;
         let nt = -(np * rx);
         let at = -(w.cross_matrix() * rx);
         // d(r x n) = xp dp + xt dtheta.
@@ -384,12 +386,12 @@ impl Dynamics {
                 let yt = inv_w * (xt + rxn.cross_matrix()) - y.cross_matrix();
                 let kp = xp.tr_mul(&y) * 2.0;
                 let kt = (xt.tr_mul(&y) + y.cross(&rxn)) * 2.0;
-                (1.0 / m + rxn.dot(&y), y, yp, yt, kp, kt)
+                (inv_m + rxn.dot(&y), y, yp, yt, kp, kt)
             }
             None => {
                 let z = Matrix3::zeros();
                 (
-                    1.0 / m,
+                    inv_m,
                     Vector3::zeros(),
                     z,
                     z,
@@ -402,10 +404,10 @@ impl Dynamics {
         let e = w.cross(&c);
         let nxw = n.cross(w);
         let a2 = a_dot.norm_squared();
-        let b = n.dot(g) + n.dot(&alpha0.cross(&rw)) + n.dot(&e) + a2 / len;
+        let b = n.dot(g) + n.dot(&alpha0.cross(&rw)) + n.dot(&e) + a2 * inv_len;
         let u = g + alpha0.cross(&rw) + e;
-        let q2 = a2 / (len * len);
-        let two = 2.0 / len;
+        let q2 = a2 * (inv_len * inv_len);
+        let two = 2.0 * inv_len;
         // The gradient of b by blocks.
         let bp = np * u - n * q2;
         let bt = nt.tr_mul(&u)
@@ -415,9 +417,9 @@ impl Dynamics {
             - rxn * q2;
         let bv = a_dot * two;
         let bw = a0_omega.tr_mul(&rxn) + c.cross(&n) + rw.cross(&nxw) + rw.cross(&a_dot) * two;
-        let lambda = b / k;
         let inv_k = 1.0 / k;
-        let scale = -lambda / m;
+        let lambda = b * inv_k;
+        let scale = -lambda * inv_m;
         TetherRates {
             acc_geometry: [np * scale, nt * scale],
             alpha_geometry: [yp * -lambda, a0_theta - yt * lambda, a0_omega],
@@ -427,7 +429,7 @@ impl Dynamics {
                 bv * inv_k,
                 bw * inv_k,
             ],
-            acc_direction: n / m,
+            acc_direction: n * inv_m,
             alpha_direction: y,
         }
     }
@@ -466,8 +468,9 @@ impl Dynamics {
             return None;
         };
         let geometry = TetherGeometry::new(t, s);
-        let len = geometry.d.norm();
-        if len < 1e-12 {
+        // `len` is `|d|` floored at 1e-12: the attachment point on the anchor.
+        let len = geometry.len;
+        if len <= 1e-12 {
             return None;
         }
         let c = geometry.constraint_jacobian();
@@ -521,7 +524,7 @@ impl Dynamics {
         if len < 1e-12 {
             return Some((*s, TetherGeometry::new(t, s).constraint_jacobian()));
         }
-        let n = d / len;
+        let n = d * (1.0 / len);
         let mut out = *s;
         out.position += n * (t.length - len);
         let a_dot = out.linear_velocity + out.angular_velocity.cross(&rw);
@@ -530,7 +533,7 @@ impl Dynamics {
         let a_dot = a_dot - n * along;
         let geometry = TetherGeometry {
             rw,
-            d: n * t.length,
+            len: t.length.max(1e-12),
             n,
             a_dot,
             rate: n.dot(&a_dot),

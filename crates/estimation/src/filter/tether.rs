@@ -57,7 +57,7 @@ use super::{pose_residual, Estimate};
 use crate::dynamics::{midpoint, Dynamics, TetherRates, SHORT_STEP};
 use crate::error::{EstimationError, Result};
 use crate::measurement::ValidPose;
-use crate::sparse::{congruence_lower_into, mirror_lower, Square};
+use crate::sparse::{congruence_lower_into, mirror_lower, mirror_upper, Square};
 use crate::state::{block, Covariance, ErrorVector, RigidBodyState};
 
 /// Dimension of the constraint's tangent space.
@@ -292,21 +292,28 @@ impl TangentBasis {
         variances: &[f64; 6],
         gate: f64,
     ) -> Option<(bool, f64, [f64; NT])> {
-        // In place on the columns of `sigma`; restored from the copy when the pose is gated
-        // or an update fails.
-        let before = *sigma;
+        // In place on the lower triangle of `sigma`: its strict upper triangle keeps the
+        // prior, so when the pose is gated or an update fails the prior is restored from it
+        // and the diagonal kept here (no copy of the matrix).
+        let diagonal: [f64; NT] = std::array::from_fn(|i| sigma[(i, i)]);
         let work = &mut sigma.data.0;
         let fused = match self.axis {
             0 => sequential_pose_update::<0>(&self.eliminated[0], work, r, variances),
             1 => sequential_pose_update::<1>(&self.eliminated[0], work, r, variances),
             _ => sequential_pose_update::<2>(&self.eliminated[0], work, r, variances),
         };
+        let restore = |sigma: &mut Tangent| {
+            mirror_upper(sigma);
+            for (i, d) in diagonal.iter().enumerate() {
+                sigma[(i, i)] = *d;
+            }
+        };
         let Some((d2, delta)) = fused else {
-            *sigma = before;
+            restore(sigma);
             return None;
         };
         if d2 > gate {
-            *sigma = before;
+            restore(sigma);
             return Some((false, d2, delta));
         }
         mirror_lower(sigma);
@@ -343,7 +350,8 @@ fn eliminated_rows<const K: usize>(c: &ConstraintJacobian) -> Option<[[f64; NT];
 
 /// [`TangentBasis::pose_update`] for the eliminated axis `K` on the columns `work` of the
 /// symmetric covariance (on return only the lower triangle, `work[j][i]` for `i >= j`, is
-/// the update's). The eliminated row first, while `work` is still the full symmetric
+/// the update's; the strict upper triangle is neither written nor read after the first
+/// row, so it still holds the prior). The eliminated row first, while `work` is still the full symmetric
 /// matrix (its `Sigma m_0` reads whole columns); then the unit rows, whose columns are
 /// read from the lower triangle.
 fn sequential_pose_update<const K: usize>(
@@ -942,6 +950,13 @@ mod tests {
             };
             assert!(!accepted);
             assert_eq!(gated, sigma);
+            // A non-positive innovation variance in the last scalar update (after five
+            // applied ones): no update, `sigma` restored exactly.
+            let mut bad = variances;
+            bad[5] = -1.0;
+            let mut failed = sigma;
+            assert!(basis.pose_update(&mut failed, &r, &bad, 1e9).is_none());
+            assert_eq!(failed, sigma);
         }
     }
 
