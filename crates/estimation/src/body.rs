@@ -94,7 +94,105 @@ pub(crate) struct PreparedBody {
     pub gravity: Vector3<f64>,
     pub half_extents: Vector3<f64>,
     /// Inertia and its inverse, body frame.
-    pub inertia: Option<(Matrix3<f64>, Matrix3<f64>)>,
+    pub inertia: Option<Inertia>,
+}
+
+/// A body-frame inertia tensor and its inverse, with the products the models take.
+///
+/// When both are diagonal (a body frame on the principal axes, e.g. the uniform cuboid) the
+/// products skip the off-diagonal zeros. The values are the same as the full products':
+/// a skipped term is an exact `0 * x` (only a non-finite `x` would differ, and the models'
+/// callers reject non-finite states).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Inertia {
+    /// `I` (kg m^2).
+    pub matrix: Matrix3<f64>,
+    /// `I^-1`.
+    pub inverse: Matrix3<f64>,
+    /// Both matrices have exactly zero off-diagonal entries.
+    diagonal: bool,
+}
+
+impl Inertia {
+    fn new(matrix: Matrix3<f64>, inverse: Matrix3<f64>) -> Self {
+        let off_diagonal_zero =
+            |m: &Matrix3<f64>| (0..3).all(|i| (0..3).all(|j| i == j || m[(i, j)] == 0.0));
+        Self {
+            matrix,
+            inverse,
+            diagonal: off_diagonal_zero(&matrix) && off_diagonal_zero(&inverse),
+        }
+    }
+
+    /// `I v`.
+    #[inline(always)]
+    pub fn mul(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        diagonal_or_full(&self.matrix, self.diagonal, v)
+    }
+
+    /// `I^-1 v`.
+    #[inline(always)]
+    pub fn inv_mul(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        diagonal_or_full(&self.inverse, self.diagonal, v)
+    }
+
+    /// `I^-1 m`.
+    #[inline(always)]
+    pub fn inv_mul_matrix(&self, m: &Matrix3<f64>) -> Matrix3<f64> {
+        if !self.diagonal {
+            return self.inverse * m;
+        }
+        let mut out = *m;
+        for i in 0..3 {
+            let d = self.inverse[(i, i)];
+            for j in 0..3 {
+                out[(i, j)] *= d;
+            }
+        }
+        out
+    }
+
+    /// `m I`.
+    #[inline(always)]
+    pub fn matrix_mul(&self, m: &Matrix3<f64>) -> Matrix3<f64> {
+        if !self.diagonal {
+            return m * self.matrix;
+        }
+        let mut out = *m;
+        for j in 0..3 {
+            let d = self.matrix[(j, j)];
+            for i in 0..3 {
+                out[(i, j)] *= d;
+            }
+        }
+        out
+    }
+
+    /// `R I^-1 R^T`, the world-frame inverse inertia.
+    #[inline(always)]
+    pub fn world_inverse(&self, r: &Matrix3<f64>) -> Matrix3<f64> {
+        if !self.diagonal {
+            return r * self.inverse * r.transpose();
+        }
+        let mut scaled = *r;
+        for j in 0..3 {
+            let d = self.inverse[(j, j)];
+            for i in 0..3 {
+                scaled[(i, j)] *= d;
+            }
+        }
+        scaled * r.transpose()
+    }
+}
+
+/// `m v`, skipping the off-diagonal entries of `m` when it is `diagonal`.
+#[inline(always)]
+fn diagonal_or_full(m: &Matrix3<f64>, diagonal: bool, v: &Vector3<f64>) -> Vector3<f64> {
+    if diagonal {
+        Vector3::new(m[(0, 0)] * v.x, m[(1, 1)] * v.y, m[(2, 2)] * v.z)
+    } else {
+        m * v
+    }
 }
 
 impl PreparedBody {
@@ -105,7 +203,7 @@ impl PreparedBody {
                 let inv = i
                     .try_inverse()
                     .ok_or_else(|| EstimationError::invalid("inertia", "singular"))?;
-                Some((i, inv))
+                Some(Inertia::new(i, inv))
             }
             None => None,
         };
@@ -146,5 +244,38 @@ mod tests {
         b.inertia = None;
         b.dimensions.x = f64::NAN;
         assert!(b.validate().is_err());
+    }
+
+    /// The diagonal shortcuts of [`Inertia`] give exactly the full products (the skipped
+    /// terms are zeros); a rotated (non-diagonal) inertia takes the full products.
+    #[test]
+    fn inertia_products_skip_only_zeros() {
+        let Ok(p) = PreparedBody::new(&BodyModel::default()) else {
+            panic!("invalid body");
+        };
+        let Some(inertia) = p.inertia else {
+            panic!("no inertia");
+        };
+        assert!(inertia.diagonal);
+        let (i, inv) = (inertia.matrix, inertia.inverse);
+        let v = Vector3::new(0.3, -1.7, 2.9);
+        let m = Matrix3::new(0.5, -1.0, 2.0, 0.25, 3.0, -0.75, 1.5, 0.1, -2.2);
+        let r = *nalgebra::Rotation3::from_euler_angles(0.4, -0.9, 2.1).matrix();
+        assert_eq!(inertia.mul(&v), i * v);
+        assert_eq!(inertia.inv_mul(&v), inv * v);
+        assert_eq!(inertia.inv_mul_matrix(&m), inv * m);
+        assert_eq!(inertia.matrix_mul(&m), m * i);
+        assert_eq!(inertia.world_inverse(&r), r * inv * r.transpose());
+        let rotated = BodyModel {
+            inertia: Some(r * i * r.transpose()),
+            ..BodyModel::default()
+        };
+        let Some(full) = PreparedBody::new(&rotated).ok().and_then(|p| p.inertia) else {
+            panic!("invalid body");
+        };
+        assert!(!full.diagonal);
+        assert_eq!(full.mul(&v), full.matrix * v);
+        assert_eq!(full.inv_mul_matrix(&m), full.inverse * m);
+        assert_eq!(full.world_inverse(&r), r * full.inverse * r.transpose());
     }
 }

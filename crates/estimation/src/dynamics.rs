@@ -221,9 +221,9 @@ impl Dynamics {
     fn angular_acceleration(&self, r: &Matrix3<f64>, w: &Vector3<f64>) -> Vector3<f64> {
         match &self.body.inertia {
             None => Vector3::zeros(),
-            Some((i, inv)) => {
+            Some(inertia) => {
                 let wb = r.transpose() * w;
-                r * (inv * (i * wb).cross(&wb))
+                r * inertia.inv_mul(&inertia.mul(&wb).cross(&wb))
             }
         }
     }
@@ -281,11 +281,11 @@ impl Dynamics {
         let a_dot = x.v + c;
         let inv_mass = self.body.inv_mass;
         let (k, alpha0, alpha_per_lambda, n_alpha0_r) = match &self.body.inertia {
-            Some((i, inv)) => {
+            Some(inertia) => {
                 let wb = r.tr_mul(&x.w);
-                let alpha0_b = inv * (i * wb).cross(&wb);
+                let alpha0_b = inertia.inv_mul(&inertia.mul(&wb).cross(&wb));
                 let rxn_b = t.attachment.cross(&r.tr_mul(&n));
-                let y_b = inv * rxn_b;
+                let y_b = inertia.inv_mul(&rxn_b);
                 (
                     inv_mass + rxn_b.dot(&y_b),
                     alpha0_b,
@@ -389,7 +389,7 @@ impl Dynamics {
             _ => (he.x, he.y),
         };
         let izz = match &self.body.inertia {
-            Some((i, _)) => (r * i * r.transpose())[(2, 2)],
+            Some(inertia) => (r * inertia.matrix * r.transpose())[(2, 2)],
             None => self.body.mass * (a * a + b * b) / 3.0,
         };
         // Friction follows the normal force: the weight plus (a fraction of) the vertical

@@ -30,6 +30,7 @@
 use nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
 
 use super::{Dynamics, Raw};
+use crate::body::Inertia;
 use crate::environment::{Environment, FreeFlight, Tether};
 use crate::state::{block, Covariance, ErrorVector, RigidBodyState};
 
@@ -100,17 +101,17 @@ fn rows_at(col: usize, m: &Matrix3<f64>) -> Rows3 {
 
 /// Torque-free world angular acceleration and its Jacobians `(alpha, d/dtheta, d/domega)`.
 fn euler_terms(
-    inertia: Option<&(Matrix3<f64>, Matrix3<f64>)>,
+    inertia: Option<&Inertia>,
     r: &Matrix3<f64>,
     w: &Vector3<f64>,
 ) -> (Vector3<f64>, Matrix3<f64>, Matrix3<f64>) {
-    let Some((i, inv)) = inertia else {
+    let Some(inertia) = inertia else {
         return (Vector3::zeros(), Matrix3::zeros(), Matrix3::zeros());
     };
     let wb = r.tr_mul(w);
-    let iwb = i * wb;
-    let alpha = r * (inv * iwb.cross(&wb));
-    let jf = inv * (iwb.cross_matrix() - wb.cross_matrix() * i);
+    let iwb = inertia.mul(&wb);
+    let alpha = r * inertia.inv_mul(&iwb.cross(&wb));
+    let jf = inertia.inv_mul_matrix(&(iwb.cross_matrix() - inertia.matrix_mul(&wb.cross_matrix())));
     let d_omega = r * jf * r.transpose();
     let d_theta = -alpha.cross_matrix() + d_omega * w.cross_matrix();
     (alpha, d_theta, d_omega)
@@ -379,8 +380,8 @@ impl Dynamics {
         let xp = rx * np;
         let xt = rx * nt + n.cross_matrix() * rx;
         let (k, y, yp, yt, kp, kt) = match &self.body.inertia {
-            Some((_, inv)) => {
-                let inv_w = r * inv * r.transpose();
+            Some(inertia) => {
+                let inv_w = inertia.world_inverse(r);
                 let y = inv_w * rxn;
                 let yp = inv_w * xp;
                 let yt = inv_w * (xt + rxn.cross_matrix()) - y.cross_matrix();
