@@ -372,13 +372,18 @@ impl Dynamics {
         let (alpha0, a0_theta, a0_omega) = euler_terms(self.body.inertia.as_ref(), r, w);
         let rxn = rw.cross(&n);
         let rx = rw.cross_matrix();
-        // d n = np dp + nt dtheta; d(da/dt)/dtheta = -[omega]x [r]x.
+        // d n = np dp + nt dtheta with `np = (I - n n^T) / |d|` and
+        // `nt = -np [r]x = -([r]x + n (r x n)^T) / |d|` (as `n^T [r]x = -(r x n)^T`).
         let np = (id - n * n.transpose()) * inv_len;
-        let nt = -(np * rx);
-        let at = -(w.cross_matrix() * rx);
-        // d(r x n) = xp dp + xt dtheta.
-        let xp = rx * np;
-        let xt = rx * nt + n.cross_matrix() * rx;
+        let nt = -(rx + n * rxn.transpose()) * inv_len;
+        // d(r x n) = xp dp + xt dtheta: `xp = [r]x np = ([r]x - (r x n) n^T) / |d|` and
+        // `xt = [r]x nt + [n]x [r]x
+        //     = -(r r^T + (r x n)(r x n)^T) / |d| + r n^T + (|r|^2 / |d| - n . r) I`
+        // (`[a]x [b]x = b a^T - (a . b) I`).
+        let xp = (rx - rxn * n.transpose()) * inv_len;
+        let xt = -(rw * rw.transpose() + rxn * rxn.transpose()) * inv_len
+            + rw * n.transpose()
+            + id * (rw.norm_squared() * inv_len - n.dot(&rw));
         let (k, y, yp, yt, kp, kt) = match &self.body.inertia {
             Some(inertia) => {
                 let inv_w = inertia.world_inverse(r);
@@ -414,7 +419,9 @@ impl Dynamics {
         let bt = nt.tr_mul(&u)
             + a0_theta.tr_mul(&rxn)
             + rw.cross(&(n.cross(&alpha0) + nxw.cross(w)))
-            + at.tr_mul(&a_dot) * two
+            // d(da/dt)/dtheta = -[omega]x [r]x, whose transpose times da/dt is
+            // -r x (omega x da/dt).
+            - rw.cross(&w.cross(&a_dot)) * two
             - rxn * q2;
         let bv = a_dot * two;
         let bw = a0_omega.tr_mul(&rxn) + c.cross(&n) + rw.cross(&nxw) + rw.cross(&a_dot) * two;
