@@ -505,28 +505,35 @@ fn rate_rows_on<const K: usize>(m: &[[f64; NT]; 2], rates: &TetherRates) -> [[f6
     let [g_p, g_t] = &rates.acc_geometry;
     let [h_p, h_t, h_w] = &rates.alpha_geometry;
     let zero = nalgebra::Matrix3::zeros();
-    let row = |blocks: [&nalgebra::Matrix3<f64>; 4], i: usize, direction: f64| {
-        let mut full = [0.0; 12];
-        for (chunk, block) in full.chunks_exact_mut(3).zip(blocks) {
-            for (c, x) in chunk.iter_mut().enumerate() {
-                *x = block[(i, c)];
-            }
+    // Row `i` of the geometric blocks `[b_p, b_theta, 0, b_omega]` in tangent coordinates:
+    // their velocity block is zero, so only `dp_K` of the eliminated pair contributes
+    // (`a[kept] + a[dp_K] m_0`), and the kept velocity slots 5, 6 hold `a[dp_K] m_0` alone.
+    let row = |b_p: &nalgebra::Matrix3<f64>,
+               b_theta: &nalgebra::Matrix3<f64>,
+               b_omega: &nalgebra::Matrix3<f64>,
+               i: usize,
+               direction: f64| {
+        let mut geometric = [0.0; NT];
+        geometric[0] = b_p[(i, axes[0])];
+        geometric[1] = b_p[(i, axes[1])];
+        for c in 0..3 {
+            geometric[2 + c] = b_theta[(i, c)];
+            geometric[7 + c] = b_omega[(i, c)];
         }
-        let mut out = in_tangent::<K>(m, &full);
-        for (o, d) in out.iter_mut().zip(&dl) {
-            *o -= direction * d;
+        let at_p = b_p[(i, K)];
+        let mut out = [0.0; NT];
+        for (((o, g), m0), d) in out.iter_mut().zip(&geometric).zip(&m[0]).zip(&dl) {
+            *o = (g + at_p * m0) - direction * d;
         }
         out
     };
     let (n, y) = (&rates.acc_direction, &rates.alpha_direction);
-    let acc = [g_p, g_t, &zero, &zero];
-    let alpha = [h_p, h_t, &zero, h_w];
     [
-        row(acc, axes[0], n[axes[0]]),
-        row(acc, axes[1], n[axes[1]]),
-        row(alpha, 0, y[0]),
-        row(alpha, 1, y[1]),
-        row(alpha, 2, y[2]),
+        row(g_p, g_t, &zero, axes[0], n[axes[0]]),
+        row(g_p, g_t, &zero, axes[1], n[axes[1]]),
+        row(h_p, h_t, h_w, 0, y[0]),
+        row(h_p, h_t, h_w, 1, y[1]),
+        row(h_p, h_t, h_w, 2, y[2]),
     ]
 }
 
