@@ -275,8 +275,7 @@ impl Dynamics {
         let rw = r * t.attachment;
         let d = x.p + rw - t.anchor;
         let len = d.norm().max(1e-12);
-        let inv_len = 1.0 / len;
-        let n = d * inv_len;
+        let n = d / len;
         let c = x.w.cross(&rw);
         let a_dot = x.v + c;
         let inv_mass = self.body.inv_mass;
@@ -298,7 +297,7 @@ impl Dynamics {
         let b = n.dot(&self.body.gravity)
             + n_alpha0_r
             + n.dot(&x.w.cross(&c))
-            + a_dot.norm_squared() * inv_len;
+            + a_dot.norm_squared() / len;
         let lambda = b / k;
         (
             self.body.gravity - n * (lambda * inv_mass),
@@ -318,7 +317,7 @@ impl Dynamics {
         if len < 1e-12 {
             return *s;
         }
-        let n = d * (1.0 / len);
+        let n = d / len;
         let mut out = *s;
         out.position += n * (t.length - len);
         let a_dot = out.linear_velocity + out.angular_velocity.cross(&rw);

@@ -532,7 +532,7 @@ impl Dynamics {
         if len < 1e-12 {
             return Some((*s, TetherGeometry::new(t, s).constraint_jacobian()));
         }
-        let n = d * (1.0 / len);
+        let n = d / len;
         let mut out = *s;
         out.position += n * (t.length - len);
         let a_dot = out.linear_velocity + out.angular_velocity.cross(&rw);
