@@ -158,14 +158,7 @@ impl Inertia {
         if !self.diagonal {
             return m * self.matrix;
         }
-        let mut out = *m;
-        for j in 0..3 {
-            let d = self.matrix[(j, j)];
-            for i in 0..3 {
-                out[(i, j)] *= d;
-            }
-        }
-        out
+        scale_columns(m, &self.matrix)
     }
 
     /// `R I^-1 R^T`, the world-frame inverse inertia.
@@ -174,15 +167,21 @@ impl Inertia {
         if !self.diagonal {
             return r * self.inverse * r.transpose();
         }
-        let mut scaled = *r;
-        for j in 0..3 {
-            let d = self.inverse[(j, j)];
-            for i in 0..3 {
-                scaled[(i, j)] *= d;
-            }
-        }
-        scaled * r.transpose()
+        scale_columns(r, &self.inverse) * r.transpose()
     }
+}
+
+/// `m D` for the diagonal of `d` (column `j` of `m` times `d[(j, j)]`).
+#[inline(always)]
+fn scale_columns(m: &Matrix3<f64>, d: &Matrix3<f64>) -> Matrix3<f64> {
+    let mut out = *m;
+    for j in 0..3 {
+        let s = d[(j, j)];
+        for i in 0..3 {
+            out[(i, j)] *= s;
+        }
+    }
+    out
 }
 
 /// `m v`, skipping the off-diagonal entries of `m` when it is `diagonal`.
