@@ -30,6 +30,7 @@
 use nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
 
 use super::{Dynamics, Raw};
+use crate::body::Inertia;
 use crate::environment::{Environment, FreeFlight, Tether};
 use crate::state::{block, Covariance, ErrorVector, RigidBodyState};
 
@@ -100,17 +101,17 @@ fn rows_at(col: usize, m: &Matrix3<f64>) -> Rows3 {
 
 /// Torque-free world angular acceleration and its Jacobians `(alpha, d/dtheta, d/domega)`.
 fn euler_terms(
-    inertia: Option<&(Matrix3<f64>, Matrix3<f64>)>,
+    inertia: Option<&Inertia>,
     r: &Matrix3<f64>,
     w: &Vector3<f64>,
 ) -> (Vector3<f64>, Matrix3<f64>, Matrix3<f64>) {
-    let Some((i, inv)) = inertia else {
+    let Some(inertia) = inertia else {
         return (Vector3::zeros(), Matrix3::zeros(), Matrix3::zeros());
     };
     let wb = r.tr_mul(w);
-    let iwb = i * wb;
-    let alpha = r * (inv * iwb.cross(&wb));
-    let jf = inv * (iwb.cross_matrix() - wb.cross_matrix() * i);
+    let iwb = inertia.mul(&wb);
+    let alpha = r * inertia.inv_mul(&iwb.cross(&wb));
+    let jf = inertia.inv_mul_matrix(&(iwb.cross_matrix() - inertia.matrix_mul(&wb.cross_matrix())));
     let d_omega = r * jf * r.transpose();
     let d_theta = -alpha.cross_matrix() + d_omega * w.cross_matrix();
     (alpha, d_theta, d_omega)
@@ -165,8 +166,8 @@ pub(crate) struct ProjectionRows {
 struct TetherGeometry {
     /// World lever `r = R a_b` (m).
     rw: Vector3<f64>,
-    /// `d = p + r - anchor` (m).
-    d: Vector3<f64>,
+    /// `|d|` with `d = p + r - anchor` (m, at least 1e-12).
+    len: f64,
     /// `n = d / |d|`.
     n: Vector3<f64>,
     /// Attachment-point velocity `da/dt = v + omega x r` (m/s).
@@ -180,11 +181,12 @@ impl TetherGeometry {
     fn new(t: &Tether, s: &RigidBodyState) -> Self {
         let rw = s.orientation * t.attachment;
         let d = s.position + rw - t.anchor;
-        let n = d / d.norm().max(1e-12);
+        let len = d.norm().max(1e-12);
+        let n = d * (1.0 / len);
         let a_dot = s.linear_velocity + s.angular_velocity.cross(&rw);
         Self {
             rw,
-            d,
+            len,
             n,
             a_dot,
             rate: n.dot(&a_dot),
@@ -197,9 +199,9 @@ impl TetherGeometry {
     /// `C = [[n, r x n, 0, 0], [g, r x g + r x (n x omega), n, r x n]]` for
     /// `g = (I - n n^T) da/dt / |d|`.
     fn constraint_jacobian(&self) -> SMatrix<f64, 2, 12> {
-        let len = self.d.norm().max(1e-12);
+        let len = self.len;
         let n = &self.n;
-        let g = (self.a_dot - n * self.rate) / len;
+        let g = (self.a_dot - n * self.rate) * (1.0 / len);
         let rxn = self.rw.cross(n);
         let mut c = SMatrix::<f64, 2, 12>::zeros();
         let row_theta = self.rw.cross(&g) + self.rw.cross(&n.cross(&self.omega));
@@ -358,38 +360,44 @@ impl Dynamics {
     /// [`Dynamics::tether_blocks`] in the factored form of [`TetherRates`].
     fn tether_rates(&self, t: &Tether, r: &Matrix3<f64>, s: &RigidBodyState) -> TetherRates {
         let (p, v, w) = (&s.position, &s.linear_velocity, &s.angular_velocity);
-        let m = self.body.mass;
+        let inv_m = self.body.inv_mass;
         let g = &self.body.gravity;
         let id = Matrix3::identity();
         let rw = r * t.attachment;
         let d = p + rw - t.anchor;
         let len = d.norm().max(1e-12);
-        let n = d / len;
+        let inv_len = 1.0 / len;
+        let n = d * inv_len;
         let a_dot = v + w.cross(&rw);
         let (alpha0, a0_theta, a0_omega) = euler_terms(self.body.inertia.as_ref(), r, w);
         let rxn = rw.cross(&n);
         let rx = rw.cross_matrix();
-        // d n = np dp + nt dtheta; d(da/dt)/dtheta = -[omega]x [r]x.
-        let np = (id - n * n.transpose()) / len;
-        let nt = -(np * rx);
-        let at = -(w.cross_matrix() * rx);
-        // d(r x n) = xp dp + xt dtheta.
-        let xp = rx * np;
-        let xt = rx * nt + n.cross_matrix() * rx;
+        // d n = np dp + nt dtheta with `np = (I - n n^T) / |d|` and
+        // `nt = -np [r]x = -([r]x + n (r x n)^T) / |d|` (as `n^T [r]x = -(r x n)^T`).
+        let np = (id - n * n.transpose()) * inv_len;
+        let nt = -(rx + n * rxn.transpose()) * inv_len;
+        // d(r x n) = xp dp + xt dtheta: `xp = [r]x np = ([r]x - (r x n) n^T) / |d|` and
+        // `xt = [r]x nt + [n]x [r]x
+        //     = -(r r^T + (r x n)(r x n)^T) / |d| + r n^T + (|r|^2 / |d| - n . r) I`
+        // (`[a]x [b]x = b a^T - (a . b) I`).
+        let xp = (rx - rxn * n.transpose()) * inv_len;
+        let xt = -(rw * rw.transpose() + rxn * rxn.transpose()) * inv_len
+            + rw * n.transpose()
+            + id * (rw.norm_squared() * inv_len - n.dot(&rw));
         let (k, y, yp, yt, kp, kt) = match &self.body.inertia {
-            Some((_, inv)) => {
-                let inv_w = r * inv * r.transpose();
+            Some(inertia) => {
+                let inv_w = inertia.world_inverse(r);
                 let y = inv_w * rxn;
                 let yp = inv_w * xp;
                 let yt = inv_w * (xt + rxn.cross_matrix()) - y.cross_matrix();
                 let kp = xp.tr_mul(&y) * 2.0;
                 let kt = (xt.tr_mul(&y) + y.cross(&rxn)) * 2.0;
-                (1.0 / m + rxn.dot(&y), y, yp, yt, kp, kt)
+                (inv_m + rxn.dot(&y), y, yp, yt, kp, kt)
             }
             None => {
                 let z = Matrix3::zeros();
                 (
-                    1.0 / m,
+                    inv_m,
                     Vector3::zeros(),
                     z,
                     z,
@@ -402,22 +410,24 @@ impl Dynamics {
         let e = w.cross(&c);
         let nxw = n.cross(w);
         let a2 = a_dot.norm_squared();
-        let b = n.dot(g) + n.dot(&alpha0.cross(&rw)) + n.dot(&e) + a2 / len;
+        let b = n.dot(g) + n.dot(&alpha0.cross(&rw)) + n.dot(&e) + a2 * inv_len;
         let u = g + alpha0.cross(&rw) + e;
-        let q2 = a2 / (len * len);
-        let two = 2.0 / len;
+        let q2 = a2 * (inv_len * inv_len);
+        let two = 2.0 * inv_len;
         // The gradient of b by blocks.
         let bp = np * u - n * q2;
         let bt = nt.tr_mul(&u)
             + a0_theta.tr_mul(&rxn)
             + rw.cross(&(n.cross(&alpha0) + nxw.cross(w)))
-            + at.tr_mul(&a_dot) * two
+            // d(da/dt)/dtheta = -[omega]x [r]x, whose transpose times da/dt is
+            // -r x (omega x da/dt).
+            - rw.cross(&w.cross(&a_dot)) * two
             - rxn * q2;
         let bv = a_dot * two;
         let bw = a0_omega.tr_mul(&rxn) + c.cross(&n) + rw.cross(&nxw) + rw.cross(&a_dot) * two;
-        let lambda = b / k;
         let inv_k = 1.0 / k;
-        let scale = -lambda / m;
+        let lambda = b * inv_k;
+        let scale = -lambda * inv_m;
         TetherRates {
             acc_geometry: [np * scale, nt * scale],
             alpha_geometry: [yp * -lambda, a0_theta - yt * lambda, a0_omega],
@@ -427,7 +437,7 @@ impl Dynamics {
                 bv * inv_k,
                 bw * inv_k,
             ],
-            acc_direction: n / m,
+            acc_direction: n * inv_m,
             alpha_direction: y,
         }
     }
@@ -466,8 +476,9 @@ impl Dynamics {
             return None;
         };
         let geometry = TetherGeometry::new(t, s);
-        let len = geometry.d.norm();
-        if len < 1e-12 {
+        // `len` is `|d|` floored at 1e-12: the attachment point on the anchor.
+        let len = geometry.len;
+        if len <= 1e-12 {
             return None;
         }
         let c = geometry.constraint_jacobian();
@@ -530,7 +541,7 @@ impl Dynamics {
         let a_dot = a_dot - n * along;
         let geometry = TetherGeometry {
             rw,
-            d: n * t.length,
+            len: t.length.max(1e-12),
             n,
             a_dot,
             rate: n.dot(&a_dot),

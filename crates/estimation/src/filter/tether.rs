@@ -57,7 +57,7 @@ use super::{pose_residual, Estimate};
 use crate::dynamics::{midpoint, Dynamics, TetherRates, SHORT_STEP};
 use crate::error::{EstimationError, Result};
 use crate::measurement::ValidPose;
-use crate::sparse::{congruence_lower_into, mirror_lower, Square};
+use crate::sparse::{congruence_lower_into, mirror_lower, mirror_upper, Square};
 use crate::state::{block, Covariance, ErrorVector, RigidBodyState};
 
 /// Dimension of the constraint's tangent space.
@@ -292,21 +292,28 @@ impl TangentBasis {
         variances: &[f64; 6],
         gate: f64,
     ) -> Option<(bool, f64, [f64; NT])> {
-        // In place on the columns of `sigma`; restored from the copy when the pose is gated
-        // or an update fails.
-        let before = *sigma;
+        // In place on the lower triangle of `sigma`: its strict upper triangle keeps the
+        // prior, so when the pose is gated or an update fails the prior is restored from it
+        // and the diagonal kept here (no copy of the matrix).
+        let diagonal: [f64; NT] = std::array::from_fn(|i| sigma[(i, i)]);
         let work = &mut sigma.data.0;
         let fused = match self.axis {
             0 => sequential_pose_update::<0>(&self.eliminated[0], work, r, variances),
             1 => sequential_pose_update::<1>(&self.eliminated[0], work, r, variances),
             _ => sequential_pose_update::<2>(&self.eliminated[0], work, r, variances),
         };
+        let restore = |sigma: &mut Tangent| {
+            mirror_upper(sigma);
+            for (i, d) in diagonal.iter().enumerate() {
+                sigma[(i, i)] = *d;
+            }
+        };
         let Some((d2, delta)) = fused else {
-            *sigma = before;
+            restore(sigma);
             return None;
         };
         if d2 > gate {
-            *sigma = before;
+            restore(sigma);
             return Some((false, d2, delta));
         }
         mirror_lower(sigma);
@@ -343,7 +350,8 @@ fn eliminated_rows<const K: usize>(c: &ConstraintJacobian) -> Option<[[f64; NT];
 
 /// [`TangentBasis::pose_update`] for the eliminated axis `K` on the columns `work` of the
 /// symmetric covariance (on return only the lower triangle, `work[j][i]` for `i >= j`, is
-/// the update's). The eliminated row first, while `work` is still the full symmetric
+/// the update's; the strict upper triangle is neither written nor read after the first
+/// row, so it still holds the prior). The eliminated row first, while `work` is still the full symmetric
 /// matrix (its `Sigma m_0` reads whole columns); then the unit rows, whose columns are
 /// read from the lower triangle.
 fn sequential_pose_update<const K: usize>(
@@ -497,28 +505,35 @@ fn rate_rows_on<const K: usize>(m: &[[f64; NT]; 2], rates: &TetherRates) -> [[f6
     let [g_p, g_t] = &rates.acc_geometry;
     let [h_p, h_t, h_w] = &rates.alpha_geometry;
     let zero = nalgebra::Matrix3::zeros();
-    let row = |blocks: [&nalgebra::Matrix3<f64>; 4], i: usize, direction: f64| {
-        let mut full = [0.0; 12];
-        for (chunk, block) in full.chunks_exact_mut(3).zip(blocks) {
-            for (c, x) in chunk.iter_mut().enumerate() {
-                *x = block[(i, c)];
-            }
+    // Row `i` of the geometric blocks `[b_p, b_theta, 0, b_omega]` in tangent coordinates:
+    // their velocity block is zero, so only `dp_K` of the eliminated pair contributes
+    // (`a[kept] + a[dp_K] m_0`), and the kept velocity slots 5, 6 hold `a[dp_K] m_0` alone.
+    let row = |b_p: &nalgebra::Matrix3<f64>,
+               b_theta: &nalgebra::Matrix3<f64>,
+               b_omega: &nalgebra::Matrix3<f64>,
+               i: usize,
+               direction: f64| {
+        let mut geometric = [0.0; NT];
+        geometric[0] = b_p[(i, axes[0])];
+        geometric[1] = b_p[(i, axes[1])];
+        for c in 0..3 {
+            geometric[2 + c] = b_theta[(i, c)];
+            geometric[7 + c] = b_omega[(i, c)];
         }
-        let mut out = in_tangent::<K>(m, &full);
-        for (o, d) in out.iter_mut().zip(&dl) {
-            *o -= direction * d;
+        let at_p = b_p[(i, K)];
+        let mut out = [0.0; NT];
+        for (((o, g), m0), d) in out.iter_mut().zip(&geometric).zip(&m[0]).zip(&dl) {
+            *o = (g + at_p * m0) - direction * d;
         }
         out
     };
     let (n, y) = (&rates.acc_direction, &rates.alpha_direction);
-    let acc = [g_p, g_t, &zero, &zero];
-    let alpha = [h_p, h_t, &zero, h_w];
     [
-        row(acc, axes[0], n[axes[0]]),
-        row(acc, axes[1], n[axes[1]]),
-        row(alpha, 0, y[0]),
-        row(alpha, 1, y[1]),
-        row(alpha, 2, y[2]),
+        row(g_p, g_t, &zero, axes[0], n[axes[0]]),
+        row(g_p, g_t, &zero, axes[1], n[axes[1]]),
+        row(h_p, h_t, h_w, 0, y[0]),
+        row(h_p, h_t, h_w, 1, y[1]),
+        row(h_p, h_t, h_w, 2, y[2]),
     ]
 }
 
@@ -942,6 +957,13 @@ mod tests {
             };
             assert!(!accepted);
             assert_eq!(gated, sigma);
+            // A non-positive innovation variance in the last scalar update (after five
+            // applied ones): no update, `sigma` restored exactly.
+            let mut bad = variances;
+            bad[5] = -1.0;
+            let mut failed = sigma;
+            assert!(basis.pose_update(&mut failed, &r, &bad, 1e9).is_none());
+            assert_eq!(failed, sigma);
         }
     }
 
