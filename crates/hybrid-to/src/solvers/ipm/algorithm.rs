@@ -75,6 +75,7 @@ pub(crate) fn eval_timed(
 
 /// Evaluates the Hessian of the Lagrangian at the current point and `y`.
 fn eval_hessian(problem: &mut dyn IpmProblem, ws: &mut Workspace) -> Result<(), EvalError> {
+    ws.hessian_stale = false;
     if ws.dims.hessian.nnz() == 0 {
         return Ok(());
     }
@@ -114,13 +115,34 @@ fn initialize(
         (s.bound_push, s.bound_frac)
     };
     ws.layout.push_inside(&mut ws.w[..n], push, frac);
+    // A warm start with given multipliers knows `y` already: the Hessian
+    // comes with the first evaluation (the second push below leaves `x` as
+    // it is), saving the separate Hessian evaluation at the end.
+    let given_y = cfg.warm && start.lambda.as_ref().is_some_and(|l| l.len() == ws.y.len());
+    if given_y {
+        if let Some(lambda) = &start.lambda {
+            ws.y.copy_from_slice(lambda);
+        }
+    }
+    let request = if given_y && ws.dims.hessian.nnz() > 0 {
+        EvalRequest {
+            hessian: Some(HessianRequest {
+                objective_factor: 1.0,
+                lambda: &ws.y,
+            }),
+            ..EvalRequest::first_order()
+        }
+    } else {
+        EvalRequest::first_order()
+    };
     eval_timed(
         problem,
         &ws.w[..n],
-        &EvalRequest::first_order(),
+        &request,
         &mut ws.cur,
         &mut ws.eval_time,
     )?;
+    ws.hessian_stale = !given_y;
     for (r, &k) in ws.layout.row_slack.iter().enumerate() {
         if k != NONE {
             ws.w[k] = ws.cur.constraints[r];
@@ -202,7 +224,9 @@ fn initialize(
             ws.y.iter_mut().for_each(|v| *v = 0.0);
         }
     }
-    eval_hessian(problem, ws)?;
+    if ws.hessian_stale {
+        eval_hessian(problem, ws)?;
+    }
     a_transpose_y(&ws.dims, &ws.layout, &ws.cur.jacobian, &ws.y, &mut ws.aty);
     Ok(mu)
 }
@@ -484,16 +508,15 @@ fn take_step(ws: &mut Workspace, alpha_pr: f64, alpha_du: f64, mu: f64, kappa_si
     }
 }
 
-/// Evaluates first and second derivatives at the (new) current point.
+/// Evaluates first derivatives at the (new) current point. The Hessian
+/// waits until an iteration needs it ([`ensure_hessian`]): the last iterate
+/// of a solve, often the only one of a warm re-plan, never does.
 fn eval_derivatives(problem: &mut dyn IpmProblem, ws: &mut Workspace) -> Result<(), EvalError> {
     let n = ws.layout.n;
+    ws.hessian_stale = true;
     let request = EvalRequest {
         gradient: true,
         jacobian: true,
-        hessian: Some(HessianRequest {
-            objective_factor: 1.0,
-            lambda: &ws.y,
-        }),
         ..EvalRequest::default()
     };
     let (f, _) = (ws.cur.objective, ());
@@ -507,6 +530,14 @@ fn eval_derivatives(problem: &mut dyn IpmProblem, ws: &mut Workspace) -> Result<
     ws.cur.objective = f;
     ws.cur.constraints.copy_from_slice(&ws.trial.constraints);
     a_transpose_y(&ws.dims, &ws.layout, &ws.cur.jacobian, &ws.y, &mut ws.aty);
+    Ok(())
+}
+
+/// Evaluates the Hessian at the current point and `y` if it is not current.
+fn ensure_hessian(problem: &mut dyn IpmProblem, ws: &mut Workspace) -> Result<(), EvalError> {
+    if ws.hessian_stale {
+        eval_hessian(problem, ws)?;
+    }
     Ok(())
 }
 
@@ -546,7 +577,8 @@ pub(crate) fn run(
         let target = s.tol.min(s.compl_inf_tol * ws.objective_scale);
         (target / (s.barrier_tol_factor + 1.0)).max(1e-11)
     };
-    ws.kkt.reset();
+    // Only the outer problem's warm solves keep the structural knowledge.
+    ws.kkt.reset(cfg.warm && !in_resto);
     ws.filter.clear();
     ws.kkt_refs.clear();
     let mut mu = match initialize(problem, ws, cfg, start) {
@@ -667,6 +699,9 @@ pub(crate) fn run(
             kkt_errors(ws, 0.0);
         }
         let tau = s.tau_min.max(1.0 - mu);
+        if let Err(e) = ensure_hessian(problem, ws) {
+            return outcome(SolveStatus::InvalidProblem, iter, errors, Some(e));
+        }
         // Factorise with inertia correction.
         let t = Instant::now();
         let reg = factorise(ws, mu, s.max_hessian_perturbation);

@@ -213,12 +213,19 @@ impl Kkt {
     }
 
     /// Forgets the regularisation history (new solve), so that repeated
-    /// solves of one problem take the same path.
-    pub fn reset(&mut self) {
+    /// solves of one problem take the same path. A warm re-solve
+    /// (`keep_structural`) keeps what is known about the structure: that a
+    /// dual regularisation alone does not remove the zero pivot. That
+    /// trial only ever fails again (on the catching planner's re-plans it
+    /// was one of three factorisations per re-plan), and skipping it leaves
+    /// the accepted `(δ_w, δ_c)`, hence the iterates, as they were.
+    pub fn reset(&mut self, keep_structural: bool) {
         self.delta_w_last = 0.0;
         self.hessian = Degeneracy::Unknown;
         self.degenerate_iterations = 0;
-        self.delta_c_alone_fails = false;
+        if !keep_structural {
+            self.delta_c_alone_fails = false;
+        }
         self.stats = KktStats::default();
     }
 

@@ -395,6 +395,7 @@ fn reevaluate(
         };
         problem.eval(&ws.w[..n], &request, &mut ws.cur)?;
     }
+    ws.hessian_stale = false;
     a_transpose_y(&ws.dims, &ws.layout, &ws.cur.jacobian, &ws.y, &mut ws.aty);
     Ok(())
 }

@@ -25,6 +25,9 @@ pub(crate) struct Workspace {
     /// Evaluation at the current point, and its residual `c(w)`.
     pub cur: EvalOutput,
     pub c: Vec<f64>,
+    /// `cur.hessian` is not the Hessian at the current `w` and `y` (the
+    /// derivatives after a step leave it for the next factorisation).
+    pub hessian_stale: bool,
     /// Trial point, its evaluation and residual.
     pub w_trial: Vec<f64>,
     pub trial: EvalOutput,
@@ -82,6 +85,7 @@ impl Workspace {
             zu: vec![0.0; nw],
             cur: EvalOutput::new(dims),
             c: vec![0.0; m],
+            hessian_stale: true,
             w_trial: vec![0.0; nw],
             trial: EvalOutput::new(dims),
             c_trial: vec![0.0; m],
