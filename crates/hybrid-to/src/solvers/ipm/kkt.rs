@@ -47,6 +47,21 @@ const MAX_DEFERRALS: usize = 8;
 /// degenerate (Ipopt's `degen_iters_max`).
 const DEGEN_ITERS_MAX: usize = 3;
 
+/// With [`Kkt::warm_memory`], every this many warm re-solves the first
+/// factorisation tries `δ_w = 0` again, so that a problem which stops
+/// needing the perturbation is noticed.
+const WARM_REPROBE_EVERY: usize = 8;
+
+/// What the first unperturbed factorisation of a warm re-solve showed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum FirstTrial {
+    /// Not tried yet, or it had the right inertia.
+    Usable,
+    /// Wrong inertia; `zero_pivot` if it stopped at a zero pivot (which
+    /// brings in `δ_c`).
+    Fails { zero_pivot: bool },
+}
+
 /// Ipopt's structural-degeneracy state of the Hessian block.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Degeneracy {
@@ -70,6 +85,21 @@ pub(crate) struct Regularisation {
     pub attempts: usize,
 }
 
+/// The state of the inertia correction's search for `δ_w`.
+#[derive(Debug, Clone, Copy)]
+struct Trial {
+    /// Next primal regularisation to try.
+    delta_w: f64,
+    /// Dual regularisation in use.
+    delta_c: f64,
+    /// The dual regularisation a zero pivot brings in.
+    delta_c_value: f64,
+    /// Give up above this `δ_w`.
+    max_delta_w: f64,
+    /// Factorisations tried so far.
+    attempts: usize,
+}
+
 /// KKT pattern, values, factor and buffers; allocated once per problem.
 pub(crate) struct Kkt {
     nw: usize,
@@ -89,6 +119,17 @@ pub(crate) struct Kkt {
     degenerate_iterations: usize,
     /// A dual regularisation alone once failed to remove a zero pivot.
     delta_c_alone_fails: bool,
+    /// Whether warm re-solves use what earlier ones learned
+    /// ([`super::IpmSettings::warm_start_inertia_memory`]).
+    pub warm_memory: bool,
+    /// The current solve is a warm re-solve that may use the memory.
+    warm_solve: bool,
+    /// The next factorisation is the first of the current solve.
+    first_of_solve: bool,
+    /// The first unperturbed trial of the last warm re-solve that made one.
+    first_trial: FirstTrial,
+    /// Warm re-solves since the first factorisation last tried `δ_w = 0`.
+    since_probe: usize,
     /// Whether a degenerate Hessian switches to always-perturbed starts
     /// ([`super::IpmSettings::degenerate_hessian_start`]).
     pub detect_degeneracy: bool,
@@ -186,6 +227,11 @@ impl Kkt {
             hessian: Degeneracy::Unknown,
             degenerate_iterations: 0,
             delta_c_alone_fails: false,
+            warm_memory: true,
+            warm_solve: false,
+            first_of_solve: true,
+            first_trial: FirstTrial::Usable,
+            since_probe: 0,
             detect_degeneracy: false,
             static_reg: STATIC_REGULARISATION,
             residual: vec![0.0; dim],
@@ -219,14 +265,42 @@ impl Kkt {
     /// trial only ever fails again (on the catching planner's re-plans it
     /// was one of three factorisations per re-plan), and skipping it leaves
     /// the accepted `(δ_w, δ_c)`, hence the iterates, as they were.
+    /// With [`Self::warm_memory`] it also keeps how the first unperturbed
+    /// factorisation of the last warm re-solve went (see
+    /// [`Self::factor_with_correction`]).
     pub fn reset(&mut self, keep_structural: bool) {
         self.delta_w_last = 0.0;
         self.hessian = Degeneracy::Unknown;
         self.degenerate_iterations = 0;
         if !keep_structural {
             self.delta_c_alone_fails = false;
+            self.first_trial = FirstTrial::Usable;
+            self.since_probe = 0;
         }
+        self.warm_solve = keep_structural && self.warm_memory;
+        self.first_of_solve = true;
         self.stats = KktStats::default();
+    }
+
+    /// Whether the first factorisation of this warm re-solve skips the
+    /// unperturbed trial, and with which `δ_c` it then starts.
+    fn skip_first_trial(&mut self, delta_c_value: f64) -> Option<f64> {
+        if !(self.warm_solve && self.first_of_solve) {
+            return None;
+        }
+        let FirstTrial::Fails { zero_pivot } = self.first_trial else {
+            return None;
+        };
+        self.since_probe += 1;
+        if self.since_probe >= WARM_REPROBE_EVERY {
+            self.since_probe = 0;
+            return None;
+        }
+        Some(if zero_pivot && self.m > 0 {
+            delta_c_value
+        } else {
+            0.0
+        })
     }
 
     /// Selects the static regularisation `static_reg` (≥ 0); a change
@@ -362,6 +436,13 @@ impl Kkt {
     /// iterations); then every iteration starts from
     /// `max(δ_min, κ_w⁻ δ_w^last)`. A dual regularisation alone is tried on a
     /// zero pivot only until it has once failed to remove one.
+    ///
+    /// Warm re-solves with [`Self::warm_memory`]: when the first
+    /// unperturbed factorisation of the last warm re-solve had the wrong
+    /// inertia, the first iteration starts at `δ_w` = [`DELTA_W_INIT`] (with
+    /// `δ_c` if that trial met a zero pivot), where the unperturbed path
+    /// would have gone next; every [`WARM_REPROBE_EVERY`]-th re-solve tries
+    /// `δ_w = 0` again. Later iterations are unchanged.
     pub fn factor_with_correction(
         &mut self,
         input: &KktInput<'_>,
@@ -371,6 +452,22 @@ impl Kkt {
         let m = self.m;
         let delta_c_value = DELTA_C_BASE * mu.powf(DELTA_C_EXPONENT);
         let degenerate = self.hessian == Degeneracy::Degenerate && self.delta_w_last > 0.0;
+        let skipped = if degenerate {
+            None
+        } else {
+            self.skip_first_trial(delta_c_value)
+        };
+        let first = std::mem::replace(&mut self.first_of_solve, false);
+        if let Some(delta_c) = skipped {
+            let trial = Trial {
+                delta_w: DELTA_W_INIT,
+                delta_c,
+                delta_c_value,
+                max_delta_w,
+                attempts: 0,
+            };
+            return self.grow_until_correct(input, trial);
+        }
         let mut delta_w = if degenerate {
             (KAPPA_W_MINUS * self.delta_w_last).max(DELTA_W_MIN)
         } else {
@@ -379,6 +476,15 @@ impl Kkt {
         let mut delta_c = 0.0;
         let mut attempts = 1;
         let mut inertia = self.factor_regularised(input, delta_w, delta_c)?;
+        if first && self.warm_solve && !degenerate {
+            self.first_trial = if self.inertia_ok(&inertia) {
+                FirstTrial::Usable
+            } else {
+                FirstTrial::Fails {
+                    zero_pivot: inertia.zero > 0,
+                }
+            };
+        }
         if !degenerate {
             if self.inertia_ok(&inertia) {
                 return Ok(Some(self.accept(delta_w, delta_c, attempts)));
@@ -399,29 +505,67 @@ impl Kkt {
             } else {
                 (KAPPA_W_MINUS * self.delta_w_last).max(DELTA_W_MIN)
             };
-        }
-        let growth = if self.delta_w_last == 0.0 {
-            KAPPA_W_PLUS_BAR
         } else {
-            KAPPA_W_PLUS
-        };
-        loop {
-            if attempts > 1 || !degenerate {
-                attempts += 1;
-                inertia = self.factor_regularised(input, delta_w, delta_c)?;
-            }
+            // The degenerate start was the first attempt.
             if self.inertia_ok(&inertia) {
                 return Ok(Some(self.accept(delta_w, delta_c, attempts)));
             }
             if inertia.zero > 0 && m > 0 && delta_c == 0.0 {
                 delta_c = delta_c_value;
             }
+            delta_w *= self.growth();
+            if delta_w > max_delta_w {
+                return Ok(None);
+            }
+            attempts = 2;
+        }
+        let trial = Trial {
+            delta_w,
+            delta_c,
+            delta_c_value,
+            max_delta_w,
+            attempts,
+        };
+        self.grow_until_correct(input, trial)
+    }
+
+    /// Ipopt's growth factor of `δ_w` after a failed trial.
+    fn growth(&self) -> f64 {
+        if self.delta_w_last == 0.0 {
+            KAPPA_W_PLUS_BAR
+        } else {
+            KAPPA_W_PLUS
+        }
+    }
+
+    /// Factorises with `trial.delta_w`, growing it (and adding `δ_c` on a
+    /// zero pivot) until the inertia is right or `δ_w` exceeds its limit.
+    fn grow_until_correct(
+        &mut self,
+        input: &KktInput<'_>,
+        trial: Trial,
+    ) -> Result<Option<Regularisation>, LinSolveError> {
+        let Trial {
+            mut delta_w,
+            mut delta_c,
+            delta_c_value,
+            max_delta_w,
+            mut attempts,
+        } = trial;
+        let growth = self.growth();
+        loop {
+            attempts += 1;
+            let inertia = self.factor_regularised(input, delta_w, delta_c)?;
+            if self.inertia_ok(&inertia) {
+                return Ok(Some(self.accept(delta_w, delta_c, attempts)));
+            }
+            if inertia.zero > 0 && self.m > 0 && delta_c == 0.0 {
+                delta_c = delta_c_value;
+            }
             delta_w *= growth;
             if delta_w > max_delta_w {
                 return Ok(None);
             }
-            // The degenerate start counted as the first attempt.
-            attempts = attempts.max(2);
         }
     }
 

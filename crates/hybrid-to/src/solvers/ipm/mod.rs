@@ -261,6 +261,7 @@ impl IpmSolver {
             },
         };
         ws.kkt.detect_degeneracy = settings.degenerate_hessian_start;
+        ws.kkt.warm_memory = settings.warm_start_inertia_memory;
         if let Err(e) = ws.kkt.configure(
             settings.kkt_static_regularisation,
             settings.kkt_factorisation,

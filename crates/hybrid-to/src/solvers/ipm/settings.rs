@@ -151,6 +151,17 @@ pub struct IpmSettings {
     /// The KKT factorisation (default [`KktFactorisation::Simplicial`]).
     #[serde(default)]
     pub kkt_factorisation: KktFactorisation,
+    /// Warm re-solves of one structure ([`super::IpmSolver::solve_from`] in a
+    /// loop, as a re-planner does) remember how the first iteration's
+    /// unperturbed KKT factorisation went: once it had the wrong inertia, the
+    /// first iteration of the next warm re-solve starts at the first primal
+    /// regularisation the correction would try next (`δ_w = 1e-4`, with
+    /// `δ_c` if a zero pivot brought it in), re-trying `δ_w = 0` every 8th
+    /// re-solve (default true). The iterates only change where the skipped
+    /// trial would have ended otherwise; on the catching planner's re-plans
+    /// it saved about one factorisation per re-plan.
+    #[serde(default = "default_true")]
+    pub warm_start_inertia_memory: bool,
 }
 
 fn default_true() -> bool {
@@ -197,6 +208,7 @@ impl Default for IpmSettings {
             square_newton: true,
             kkt_factorisation: KktFactorisation::Simplicial,
             degenerate_hessian_start: false,
+            warm_start_inertia_memory: true,
         }
     }
 }
