@@ -69,6 +69,9 @@ mod square;
 mod steps;
 mod workspace;
 
+#[cfg(test)]
+mod warm_memory_tests;
+
 pub use log::IterationRecord;
 pub use settings::{BarrierStrategy, IpmSettings, KktFactorisation, SettingsError};
 
