@@ -75,7 +75,7 @@ mod warm_memory_tests;
 pub use log::IterationRecord;
 pub use settings::{BarrierStrategy, IpmSettings, KktFactorisation, SettingsError};
 
-use crate::nlp::{EvalOutput, Iterate, Nlp, NlpBounds, NlpDims};
+use crate::nlp::{Iterate, Nlp, NlpBounds, NlpDims};
 use crate::solution::{KktErrors, Solution, SolveStatus, Timings};
 use algorithm::{run, unscaled_measures, CoreConfig};
 use problem::{IpmProblem, ScaledNlp};
@@ -116,6 +116,8 @@ pub struct IpmSolver {
     /// The structure of the last problem that named it
     /// ([`Nlp::structure_id`]), kept so that its next solve skips `dims()`.
     structure: Option<(u64, NlpDims)>,
+    /// The start on the scaled problem's scale, kept to reuse its buffers.
+    scaled_start: Iterate,
 }
 
 impl std::fmt::Debug for IpmSolver {
@@ -141,6 +143,7 @@ impl IpmSolver {
             square_used: false,
             log: Vec::new(),
             structure: None,
+            scaled_start: Iterate::default(),
         })
     }
 
@@ -203,19 +206,21 @@ impl IpmSolver {
         // A problem that names its structure gets it from the cache: no
         // `dims()` copy and no pattern comparison per solve.
         let id = nlp.structure_id();
-        let dims = match self.structure.take() {
+        let mut dims = match self.structure.take() {
             Some((cached, dims)) if id == Some(cached) => dims,
             _ => nlp.dims(),
         };
-        let solution = self.solve_with(nlp, &dims, id, start, warm, t0);
+        let solution = self.solve_with(nlp, &mut dims, id, start, warm, t0);
         self.structure = id.map(|id| (id, dims));
         solution
     }
 
+    /// Solves with the structure `dims`, which the scaled problem borrows
+    /// during the run and gives back.
     fn solve_with(
         &mut self,
         nlp: &mut dyn Nlp,
-        dims: &NlpDims,
+        dims: &mut NlpDims,
         id: Option<u64>,
         start: &Iterate,
         warm: bool,
@@ -248,14 +253,16 @@ impl IpmSolver {
             }
         }
         let relax = settings.bound_relax_factor;
-        let mut ws = match self.workspace.take() {
-            Some(mut ws) if ws.fits(dims, id, &bounds, relax) => {
-                ws.set_bounds(&bounds, relax);
-                // Same structure: this problem's identifier names it now.
-                ws.structure_id = id;
-                ws
-            }
-            _ => match Workspace::new(dims, id, &bounds, relax) {
+        let reused = self.workspace.take().and_then(|mut ws| {
+            let layout = ws.fitting_layout(dims, id, &bounds, relax)?;
+            ws.layout = layout;
+            // Same structure: this problem's identifier names it now.
+            ws.structure_id = id;
+            Some(ws)
+        });
+        let mut ws = match reused {
+            Some(ws) => ws,
+            None => match Workspace::new(dims, id, &bounds, relax) {
                 Ok(ws) => ws,
                 Err(e) => {
                     tracing::warn!(target: "hybrid_to::ipm", "KKT analysis failed: {e}");
@@ -279,17 +286,20 @@ impl IpmSolver {
         if ws.log.capacity() < capacity {
             ws.log.reserve(capacity - ws.log.len());
         }
-        let mut scaled = ScaledNlp::new(nlp, dims.clone(), bounds.clone());
+        let mut scaled = ScaledNlp::new(nlp, std::mem::take(dims), bounds);
         // Scaling from the gradients at the start.
-        let mut start_scaled = start.clone();
+        let mut start_scaled = std::mem::take(&mut self.scaled_start);
+        copy_iterate(&mut start_scaled, start);
         if let Some(max_gradient) = settings.nlp_scaling_max_gradient {
-            // At the user's start, before the bound push (as Ipopt).
-            let x = start.x.clone();
-            let mut out = EvalOutput::new(dims);
+            // At the user's start, before the bound push (as Ipopt), into
+            // the trial buffers (free until the first line search).
             let t = Instant::now();
-            let r = scaled.set_gradient_scaling(&x, max_gradient, &mut out);
+            let r = scaled.set_gradient_scaling(&start.x, max_gradient, &mut ws.trial);
             ws.eval_time += t.elapsed();
             if let Err(e) = r {
+                *dims = scaled.into_dims();
+                self.scaled_start = start_scaled;
+                self.workspace = Some(ws);
                 return invalid_solution(dims, start, t0, Some(e));
             }
             ws.set_bounds(scaled.bounds(), relax);
@@ -320,6 +330,8 @@ impl IpmSolver {
         };
         let out = run(&mut scaled, &mut ws, &cfg, &start_scaled);
         honor_original_bounds(&mut scaled, &mut ws);
+        *dims = scaled.into_dims();
+        self.scaled_start = start_scaled;
         let mut solution = build_solution(&ws, &out, t0);
         solution.iterations += square_iterations;
         self.log.clear();
@@ -377,6 +389,14 @@ impl IpmSolver {
             }
         }
     }
+}
+
+/// Copies `from` into `to`, reusing `to`'s buffers.
+fn copy_iterate(to: &mut Iterate, from: &Iterate) {
+    to.x.clone_from(&from.x);
+    to.lambda.clone_from(&from.lambda);
+    to.z_lower.clone_from(&from.z_lower);
+    to.z_upper.clone_from(&from.z_upper);
 }
 
 /// Ipopt's `honor_original_bounds`: moves `x` from the relaxed into the

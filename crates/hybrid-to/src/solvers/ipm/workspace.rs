@@ -111,14 +111,27 @@ impl Workspace {
 
     /// True when this workspace fits a problem with `dims` and `bounds`.
     pub fn fits(&self, dims: &NlpDims, id: Option<u64>, bounds: &NlpBounds, relax: f64) -> bool {
+        self.fitting_layout(dims, id, bounds, relax).is_some()
+    }
+
+    /// The layout of `bounds` when this workspace fits a problem with
+    /// `dims` and `bounds` (to install it without building it twice).
+    pub fn fitting_layout(
+        &self,
+        dims: &NlpDims,
+        id: Option<u64>,
+        bounds: &NlpBounds,
+        relax: f64,
+    ) -> Option<Layout> {
         if !self.same_structure(dims, id) {
-            return false;
+            return None;
         }
         let other = Layout::new(bounds, relax);
-        other.row_slack == self.layout.row_slack
+        let fits = other.row_slack == self.layout.row_slack
             && other.has_lower == self.layout.has_lower
             && other.has_upper == self.layout.has_upper
-            && other.fixed == self.layout.fixed
+            && other.fixed == self.layout.fixed;
+        fits.then_some(other)
     }
 
     /// True when this workspace was built for the structure `dims`: by the
