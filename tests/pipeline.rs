@@ -377,4 +377,15 @@ fn system_settings_read_from_partial_json_and_are_checked() {
     bad = SystemSettings::default();
     bad.slip_squeeze_stiffness_n_m = -1.0;
     assert!(bad.validate().is_err());
+    // Nested settings of the root package are partial too.
+    let nested: SystemSettings = serde_json::from_str(
+        r#"{"perception": {"min_data_s": 0.12}, "control": {"damping_ratio": 0.9},
+            "planner": {"max_pad_speed": 1.5}, "layout": {}}"#,
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let mut expected = SystemSettings::default();
+    expected.perception.min_data_s = 0.12;
+    expected.control.damping_ratio = 0.9;
+    expected.planner.max_pad_speed = 1.5;
+    assert_eq!(nested, expected);
 }

@@ -33,8 +33,9 @@ use super::error::{PipelineError, Result};
 use super::layout::RobotLayout;
 use crate::plan::{ArmStart, ContactMode, Plan, PlanSample};
 
-/// Settings of the [`DualArmController`].
+/// Settings of the [`DualArmController`]; in JSON, missing fields keep their defaults.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 #[non_exhaustive]
 pub struct ControlSettings {
     /// Control period (s). Default 0.001 (1 kHz; FRI allows 1–5 ms).

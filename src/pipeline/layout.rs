@@ -13,8 +13,9 @@ use super::error::{PipelineError, Result};
 /// Height of the iiwa 14 R820's joint 2 above its base (m).
 pub const JOINT2_HEIGHT_M: f64 = 0.36;
 
-/// The bimanual set-up.
+/// The bimanual set-up; in JSON, missing fields keep their defaults.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 #[non_exhaustive]
 pub struct RobotLayout {
     /// Base poses (world ← base), arm 0 then arm 1. Default: `(±0.5, 0, 0)`, yawed

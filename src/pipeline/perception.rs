@@ -27,8 +27,9 @@ use super::error::{PipelineError, Result};
 use super::layout::RobotLayout;
 use crate::plan::{ArmStart, ContactChoice, PlanningInput};
 
-/// Settings of [`Perception`].
+/// Settings of [`Perception`]; in JSON, missing fields keep their defaults.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 #[non_exhaustive]
 pub struct PerceptionSettings {
     /// Span of measurements needed before the first plan (s). Default 0.1 (the
