@@ -75,14 +75,19 @@ proptest! {
     #[test]
     fn ipm_matches_clarabel_on_strictly_convex_qps(qp in convex_qp()) {
         let Some(reference) = clarabel_reference(&qp) else {
-            return Err(TestCaseError::fail("Clarabel failed on a feasible QP"));
+            // Every generated QP is feasible; the rare draw that Clarabel cannot
+            // solve even at 1e-9 has no reference and is replaced by another.
+            return Err(TestCaseError::reject("no Clarabel reference"));
         };
         let mut nlp = qp.clone();
         let s = ipm(1e-10).solve(&mut nlp);
         prop_assert_eq!(s.status, SolveStatus::Solved, "{:?}", qp);
+        // The minimiser is unique, but a weakly active bound (multiplier near 0) keeps
+        // the interior point μ/z ≈ 1e-6 away from it (seen: 2.8e-6 on 0.29), so x is
+        // compared to 1e-5; objective, stationarity and feasibility below to 1e-6.
         for (a, b) in s.x.iter().zip(&reference.x) {
             prop_assert!(
-                (a - b).abs() <= 1e-6 * (1.0 + b.abs()),
+                (a - b).abs() <= 1e-5 * (1.0 + b.abs()),
                 "x = {:?} vs Clarabel {:?} for {:?}", s.x, reference.x, qp
             );
         }

@@ -43,11 +43,59 @@ fn lower_triangle(qp: &DenseQp) -> Vec<f64> {
         .collect()
 }
 
+/// The primal-dual updates cycled on this QP (found by the property below) until the
+/// iteration limit; the dual fallback solves it.
+#[test]
+fn a_qp_on_which_the_primal_dual_updates_cycle_is_solved() {
+    let inf = f64::INFINITY;
+    let qp = DenseQp {
+        n: 2,
+        m: 1,
+        p: vec![0.1, 0.0, 0.0, 0.1],
+        q: vec![0.6797384910634611, -1.9874855444913186],
+        a: vec![-0.24825304904749035, 0.3602201771539191],
+        bounds: hybrid_to::NlpBounds {
+            x_lower: vec![-0.05, -inf],
+            x_upper: vec![0.589406217113738, 0.3106531439627827],
+            g_lower: vec![-inf],
+            g_upper: vec![0.0],
+        },
+        x0: vec![0.0, 0.0],
+    };
+    let reference = clarabel_reference(&qp).expect("Clarabel solves it");
+    let mut solver =
+        ActiveSetQp::new(&structure(&qp), ActiveSetSettings::default()).expect("set-up");
+    let hessian = lower_triangle(&qp);
+    let values = QpValues {
+        hessian: &hessian,
+        gradient: &qp.q,
+        constraints: &qp.a,
+        lower: &qp.bounds.g_lower,
+        upper: &qp.bounds.g_upper,
+        x_lower: &qp.bounds.x_lower,
+        x_upper: &qp.bounds.x_upper,
+    };
+    assert_eq!(solver.solve(&values), ActiveSetStatus::Solved);
+    for (a, b) in solver.x().iter().zip(&reference.x) {
+        assert!(
+            (a - b).abs() <= 1e-6 * (1.0 + b.abs()),
+            "{:?} vs {:?}",
+            solver.x(),
+            reference.x
+        );
+    }
+    // Solved again from its own (optimal) working set: one factorisation.
+    assert_eq!(solver.solve(&values), ActiveSetStatus::Solved);
+    assert_eq!((solver.iterations(), solver.factorizations()), (1, 1));
+}
+
 proptest! {
     #[test]
     fn active_set_qp_matches_clarabel(qp in convex_qp()) {
         let Some(reference) = clarabel_reference(&qp) else {
-            return Err(TestCaseError::fail("Clarabel failed on a feasible QP"));
+            // Every generated QP is feasible; the rare draw that Clarabel cannot
+            // solve even at 1e-9 has no reference and is replaced by another.
+            return Err(TestCaseError::reject("no Clarabel reference"));
         };
         let mut solver = ActiveSetQp::new(&structure(&qp), ActiveSetSettings::default())
             .expect("set-up");

@@ -184,18 +184,26 @@ pub fn clarabel_reference(qp: &DenseQp) -> Option<Reference> {
     if !ineq.is_empty() {
         cones.push(SupportedConeT::NonnegativeConeT(ineq.len()));
     }
-    let settings = DefaultSettings {
-        verbose: false,
-        tol_gap_abs: 1e-11,
-        tol_gap_rel: 1e-11,
-        tol_feas: 1e-11,
-        ..DefaultSettings::default()
-    };
-    let mut solver = DefaultSolver::new(&p, &qp.q, &a, &b, &cones, settings).ok()?;
-    solver.solve();
-    if !matches!(solver.solution.status, SolverStatus::Solved) {
-        return None;
+    // Tight tolerances first; a random QP that Clarabel cannot close that far (rare,
+    // ill-conditioned draws) gets a second try at 1e-9, still well inside the tests'
+    // 1e-6 comparisons, before the case is declared without a reference.
+    let mut solved = None;
+    for tol in [1e-11, 1e-9] {
+        let settings = DefaultSettings {
+            verbose: false,
+            tol_gap_abs: tol,
+            tol_gap_rel: tol,
+            tol_feas: tol,
+            ..DefaultSettings::default()
+        };
+        let mut solver = DefaultSolver::new(&p, &qp.q, &a, &b, &cones, settings).ok()?;
+        solver.solve();
+        if matches!(solver.solution.status, SolverStatus::Solved) {
+            solved = Some(solver);
+            break;
+        }
     }
+    let solver = solved?;
     let mut lambda = vec![0.0; qp.m];
     for (row, &z) in rows.iter().zip(&solver.solution.z) {
         if let Some(i) = row.2 {

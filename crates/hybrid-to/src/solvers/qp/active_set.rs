@@ -15,6 +15,9 @@ const SHRINK: f64 = 1.0 / 3.0;
 const SHIFT_MIN: f64 = 1e-20;
 /// Full primal-dual updates before only the single worst row may change.
 const CYCLE_GUARD: usize = 8;
+/// Primal-dual iterations after which a solve restarts with the dual method
+/// ([`ActiveSetQp::dual_fallback`]): the single-row updates can cycle too.
+const DUAL_FALLBACK_AFTER: usize = 3 * CYCLE_GUARD;
 /// Largest regularisation of the working rows' pivots (relative to each
 /// row's largest entry) tried after zero pivots on rows.
 const MAX_ROW_REGULARIZATION: f64 = 1e-5;
@@ -388,6 +391,9 @@ impl ActiveSetQp {
                 return ActiveSetStatus::NumericalFailure;
             }
             self.compute_row_values(v);
+            if self.iterations == DUAL_FALLBACK_AFTER {
+                return self.dual_fallback(v, q_scale);
+            }
             if !self.update_working_set(q_scale) {
                 return if self.verify(v, q_scale) {
                     self.last_shift = self.shift;
@@ -399,6 +405,110 @@ impl ActiveSetQp {
             self.factor_valid = false;
         }
         ActiveSetStatus::IterationLimit
+    }
+
+    /// Goldfarb–Idnani's dual active-set method, for when the primal-dual updates
+    /// cycle: from the equality-constrained minimum, add the most violated row; along
+    /// the segment to the minimum with it held at its side, the first working row whose
+    /// multiplier would change sign leaves the working set (partial step) until the row
+    /// is reached (full step). Each step raises the dual objective, so no working set
+    /// repeats and the method ends for a strictly convex QP. Slower than the
+    /// primal-dual updates (one row per factorisation), hence only a fallback.
+    fn dual_fallback(&mut self, v: &QpValues<'_>, q_scale: f64) -> ActiveSetStatus {
+        for r in 0..self.state.len() {
+            self.state[r] = if self.row_lower[r] == self.row_upper[r] {
+                RowState::Lower
+            } else {
+                RowState::Inactive
+            };
+        }
+        let n = self.layout.n;
+        let budget = self.settings.max_iter.max(4 * self.state.len());
+        let mut steps = 0;
+        self.factor_valid = false;
+        if !self.factorise(v) || !self.solve_kkt(v) {
+            return ActiveSetStatus::NumericalFailure;
+        }
+        let mut point = self.solution.clone();
+        loop {
+            self.solution.copy_from_slice(&point);
+            self.compute_row_values(v);
+            let mut pick: Option<(usize, RowState, f64)> = None;
+            for r in 0..self.state.len() {
+                if self.state[r] != RowState::Inactive {
+                    continue;
+                }
+                let (l, u, value) = (self.row_lower[r], self.row_upper[r], self.row_value[r]);
+                let tol = |b: f64| self.settings.primal_tol * (1.0 + b.abs());
+                let candidate = if u.is_finite() && value > u + tol(u) {
+                    Some((RowState::Upper, (value - u) / (1.0 + u.abs())))
+                } else if l.is_finite() && value < l - tol(l) {
+                    Some((RowState::Lower, (l - value) / (1.0 + l.abs())))
+                } else {
+                    None
+                };
+                if let Some((side, measure)) = candidate {
+                    if pick.is_none_or(|(_, _, m)| measure > m) {
+                        pick = Some((r, side, measure));
+                    }
+                }
+            }
+            let Some((added, side, _)) = pick else {
+                return if self.verify(v, q_scale) {
+                    self.last_shift = self.shift;
+                    ActiveSetStatus::Solved
+                } else {
+                    ActiveSetStatus::NumericalFailure
+                };
+            };
+            self.state[added] = side;
+            loop {
+                steps += 1;
+                self.iterations += 1;
+                if steps > budget {
+                    return ActiveSetStatus::IterationLimit;
+                }
+                self.factor_valid = false;
+                if !self.factorise(v) || !self.solve_kkt(v) {
+                    return ActiveSetStatus::NumericalFailure;
+                }
+                // Multipliers move linearly from `point` to the full step.
+                let mut t = 1.0;
+                let mut blocking = None;
+                for r in 0..self.state.len() {
+                    if r == added || self.row_lower[r] == self.row_upper[r] {
+                        continue;
+                    }
+                    let (from, to) = (point[n + r], self.solution[n + r]);
+                    let wrong = match self.state[r] {
+                        RowState::Upper => to < 0.0,
+                        RowState::Lower => to > 0.0,
+                        RowState::Inactive => false,
+                    };
+                    if wrong {
+                        let at = if from == to {
+                            0.0
+                        } else {
+                            (from / (from - to)).clamp(0.0, 1.0)
+                        };
+                        if at < t {
+                            t = at;
+                            blocking = Some(r);
+                        }
+                    }
+                }
+                for (c, &s) in point.iter_mut().zip(&self.solution) {
+                    *c += t * (s - *c);
+                }
+                match blocking {
+                    None => break,
+                    Some(r) => {
+                        self.state[r] = RowState::Inactive;
+                        point[n + r] = 0.0;
+                    }
+                }
+            }
+        }
     }
 
     /// Factorises for the current working set, shifting the Hessian until
