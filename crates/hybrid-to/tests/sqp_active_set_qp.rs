@@ -43,6 +43,19 @@ fn lower_triangle(qp: &DenseQp) -> Vec<f64> {
         .collect()
 }
 
+/// The QP's numbers with `hessian` its lower triangle.
+fn values<'a>(qp: &'a DenseQp, hessian: &'a [f64]) -> QpValues<'a> {
+    QpValues {
+        hessian,
+        gradient: &qp.q,
+        constraints: &qp.a,
+        lower: &qp.bounds.g_lower,
+        upper: &qp.bounds.g_upper,
+        x_lower: &qp.bounds.x_lower,
+        x_upper: &qp.bounds.x_upper,
+    }
+}
+
 /// The primal-dual updates cycled on this QP (found by the property below) until the
 /// iteration limit; the dual fallback solves it.
 #[test]
@@ -66,15 +79,7 @@ fn a_qp_on_which_the_primal_dual_updates_cycle_is_solved() {
     let mut solver =
         ActiveSetQp::new(&structure(&qp), ActiveSetSettings::default()).expect("set-up");
     let hessian = lower_triangle(&qp);
-    let values = QpValues {
-        hessian: &hessian,
-        gradient: &qp.q,
-        constraints: &qp.a,
-        lower: &qp.bounds.g_lower,
-        upper: &qp.bounds.g_upper,
-        x_lower: &qp.bounds.x_lower,
-        x_upper: &qp.bounds.x_upper,
-    };
+    let values = values(&qp, &hessian);
     assert_eq!(solver.solve(&values), ActiveSetStatus::Solved);
     for (a, b) in solver.x().iter().zip(&reference.x) {
         assert!(
@@ -100,15 +105,7 @@ proptest! {
         let mut solver = ActiveSetQp::new(&structure(&qp), ActiveSetSettings::default())
             .expect("set-up");
         let hessian = lower_triangle(&qp);
-        let values = QpValues {
-            hessian: &hessian,
-            gradient: &qp.q,
-            constraints: &qp.a,
-            lower: &qp.bounds.g_lower,
-            upper: &qp.bounds.g_upper,
-            x_lower: &qp.bounds.x_lower,
-            x_upper: &qp.bounds.x_upper,
-        };
+        let values = values(&qp, &hessian);
         prop_assert_eq!(solver.solve(&values), ActiveSetStatus::Solved, "{:?}", qp);
         prop_assert_eq!(solver.hessian_shift(), 0.0);
         for (a, b) in solver.x().iter().zip(&reference.x) {
