@@ -31,6 +31,9 @@ pub struct SimplicialLdlt {
     etree: Vec<usize>,
     l_colptr: Vec<usize>,
     l_rowidx: Vec<usize>,
+    /// Column of each stored entry of `L` (the forward solve runs over all
+    /// entries in one loop).
+    l_colidx: Vec<usize>,
     l_values: Vec<f64>,
     d: Vec<f64>,
     d_inv: Vec<f64>,
@@ -116,6 +119,10 @@ impl SimplicialLdlt {
         let n = self.n;
         let total = self.l_colptr.last().copied().unwrap_or(0);
         self.l_rowidx = vec![0; total];
+        self.l_colidx = Vec::with_capacity(total);
+        for (c, w) in self.l_colptr.windows(2).enumerate() {
+            self.l_colidx.extend(std::iter::repeat_n(c, w[1] - w[0]));
+        }
         self.l_values = vec![0.0; total];
         self.d = vec![0.0; n];
         self.d_inv = vec![0.0; n];
@@ -237,6 +244,67 @@ impl SimplicialLdlt {
     }
 }
 
+impl SimplicialLdlt {
+    /// The pivot order: `permutation()[k]` is the original index of pivot
+    /// `k` (valid after [`SymmetricFactor::analyse`]).
+    pub fn permutation(&self) -> &[usize] {
+        &self.perm
+    }
+
+    /// Solves `(P K Pᵀ) z = c` in place for `c` given in pivot order
+    /// (`c[k]` belongs to original index `permutation()[k]`): the
+    /// triangular solves of [`SymmetricFactor::solve_in_place`] without its
+    /// two permutations, for callers that keep their vectors in pivot order.
+    ///
+    /// # Errors
+    /// Wrong length, or no usable factorisation.
+    pub fn solve_permuted_in_place(&self, x: &mut [f64]) -> Result<(), LinSolveError> {
+        self.check_solvable(x.len())?;
+        self.solve_pivot_order(x);
+        Ok(())
+    }
+
+    fn check_solvable(&self, len: usize) -> Result<(), LinSolveError> {
+        if !self.factored {
+            return Err(LinSolveError::NotFactored("no non-singular factorisation"));
+        }
+        if len != self.n {
+            return Err(LinSolveError::WrongLength {
+                expected: self.n,
+                got: len,
+            });
+        }
+        Ok(())
+    }
+
+    /// `L D Lᵀ z = x` in place, `x` in pivot order (length checked).
+    fn solve_pivot_order(&self, x: &mut [f64]) {
+        // Local slices: the column loops then keep their pointers in
+        // registers instead of reloading them through `self`.
+        let (colptr, rowidx, values) = (&self.l_colptr[..], &self.l_rowidx[..], &self.l_values[..]);
+        // Forward, column after column as one loop over the entries: the
+        // entries of column c come after those of every earlier column, so
+        // x[c] is final when they are reached (the same arithmetic, in the
+        // same order, as a loop per column).
+        let entries = rowidx.iter().zip(&self.l_colidx).zip(values);
+        for ((&r, &c), &l) in entries {
+            let xc = x[c];
+            x[r] -= l * xc;
+        }
+        for (xi, di) in x.iter_mut().zip(&self.d_inv) {
+            *xi *= di;
+        }
+        for i in (0..self.n).rev() {
+            let mut xi = x[i];
+            let range = colptr[i]..colptr[i + 1];
+            for (&r, &l) in rowidx[range.clone()].iter().zip(&values[range]) {
+                xi -= l * x[r];
+            }
+            x[i] = xi;
+        }
+    }
+}
+
 impl SymmetricFactor for SimplicialLdlt {
     fn analyse(&mut self, pattern: &SymmetricPattern) -> Result<(), LinSolveError> {
         pattern.validate()?;
@@ -288,43 +356,15 @@ impl SymmetricFactor for SimplicialLdlt {
     }
 
     fn solve_in_place(&self, rhs: &mut [f64]) -> Result<(), LinSolveError> {
-        if !self.factored {
-            return Err(LinSolveError::NotFactored("no non-singular factorisation"));
-        }
-        if rhs.len() != self.n {
-            return Err(LinSolveError::WrongLength {
-                expected: self.n,
-                got: rhs.len(),
-            });
-        }
+        self.check_solvable(rhs.len())?;
         let mut scratch = self.scratch.borrow_mut();
         let x = scratch.as_mut_slice();
-        for (k, &p) in self.perm.iter().enumerate() {
-            x[k] = rhs[p];
+        for (xk, &p) in x.iter_mut().zip(&self.perm) {
+            *xk = rhs[p];
         }
-        // Local slices: the column loops then keep their pointers in
-        // registers instead of reloading them through `self`.
-        let (colptr, rowidx, values) = (&self.l_colptr[..], &self.l_rowidx[..], &self.l_values[..]);
-        for i in 0..self.n {
-            let xi = x[i];
-            let range = colptr[i]..colptr[i + 1];
-            for (&r, &l) in rowidx[range.clone()].iter().zip(&values[range]) {
-                x[r] -= l * xi;
-            }
-        }
-        for (xi, di) in x.iter_mut().zip(&self.d_inv) {
-            *xi *= di;
-        }
-        for i in (0..self.n).rev() {
-            let mut xi = x[i];
-            let range = colptr[i]..colptr[i + 1];
-            for (&r, &l) in rowidx[range.clone()].iter().zip(&values[range]) {
-                xi -= l * x[r];
-            }
-            x[i] = xi;
-        }
-        for (k, &p) in self.perm.iter().enumerate() {
-            rhs[p] = x[k];
+        self.solve_pivot_order(x);
+        for (&xk, &p) in x.iter().zip(&self.perm) {
+            rhs[p] = xk;
         }
         Ok(())
     }

@@ -143,6 +143,20 @@ pub(crate) struct Kkt {
     /// the length of the longest sum a residual entry is.
     longest_row: usize,
     rhs_copy: Vec<f64>,
+    /// The refinement works in the factor's pivot order (no permutation
+    /// per triangular solve): `perm[k]` is the original index of pivot `k`
+    /// (the identity for the supernodal backend, which permutes inside).
+    perm: Vec<usize>,
+    /// The off-diagonal entries of `pattern` in pivot numbering, in the
+    /// pattern's entry order.
+    pivot_rows: Vec<usize>,
+    pivot_cols: Vec<usize>,
+    /// The static regularisation of each pivot (`+ε` primal, `−ε` dual).
+    pivot_static: Vec<f64>,
+    /// The solution being refined, in pivot order.
+    solution: Vec<f64>,
+    /// The diagonal of the assembled matrix in pivot order.
+    pivot_diagonal: Vec<f64>,
     /// Counters since the last [`Self::reset`].
     pub stats: KktStats,
 }
@@ -213,7 +227,7 @@ impl Kkt {
         factor.set_node_classes(vec![NodeClass::Primal; dim]);
         factor.analyse(&pattern)?;
         let nnz = pattern.nnz();
-        Ok(Self {
+        let mut kkt = Self {
             nw,
             m,
             pattern,
@@ -238,11 +252,46 @@ impl Kkt {
             magnitude: vec![0.0; dim],
             longest_row,
             rhs_copy: vec![0.0; dim],
+            perm: Vec::new(),
+            pivot_rows: Vec::new(),
+            pivot_cols: Vec::new(),
+            pivot_static: Vec::new(),
+            solution: vec![0.0; dim],
+            pivot_diagonal: vec![0.0; dim],
             stats: KktStats {
                 analyses: 1,
                 ..KktStats::default()
             },
-        })
+        };
+        kkt.relabel();
+        Ok(kkt)
+    }
+
+    /// Renumbers the pattern in the factor's pivot order and sets the
+    /// pivots' static regularisation; after every analysis and change of
+    /// backend or `static_reg`.
+    fn relabel(&mut self) {
+        let dim = self.nw + self.m;
+        self.perm.clear();
+        match &self.supernodal {
+            Some(_) => self.perm.extend(0..dim),
+            None => self.perm.extend_from_slice(self.factor.permutation()),
+        }
+        let mut pivot_of = vec![0; dim];
+        for (k, &p) in self.perm.iter().enumerate() {
+            pivot_of[p] = k;
+        }
+        let p = &self.pattern;
+        self.pivot_rows.clear();
+        self.pivot_rows
+            .extend(p.rows[dim..].iter().map(|&r| pivot_of[r]));
+        self.pivot_cols.clear();
+        self.pivot_cols
+            .extend(p.cols[dim..].iter().map(|&c| pivot_of[c]));
+        let (nw, eps) = (self.nw, self.static_reg);
+        self.pivot_static.clear();
+        self.pivot_static
+            .extend(self.perm.iter().map(|&p| if p < nw { eps } else { -eps }));
     }
 
     /// Stored entries of the factor `L` (below the diagonal).
@@ -327,12 +376,15 @@ impl Kkt {
         }
         if self.supernodal.is_some() {
             self.static_reg = static_reg;
+            self.relabel();
             return Ok(());
         }
         // Deferred pivots are kept: they are a structural fix (a variable
         // with a zero diagonal), and forgetting them made every solve of the
         // exact mode redo the same re-analyses.
         if static_reg == self.static_reg {
+            // The backend may have changed back to this one.
+            self.relabel();
             return Ok(());
         }
         let dim = self.nw + self.m;
@@ -346,6 +398,7 @@ impl Kkt {
         self.factor.analyse(&self.pattern)?;
         self.stats.analyses += 1;
         self.static_reg = static_reg;
+        self.relabel();
         Ok(())
     }
 
@@ -406,6 +459,7 @@ impl Kkt {
                 break;
             }
             self.factor.analyse(&self.pattern)?;
+            self.relabel();
             self.stats.analyses += 1;
             self.stats.factorizations += 1;
             inertia = self.factor.factor(&self.values)?;
@@ -615,21 +669,23 @@ impl Kkt {
     }
 
     /// `residual = K x` for the assembled values, and `magnitude = |K| |x|`
-    /// too if `with_magnitude`. The pattern stores the diagonal first (entry
-    /// `i` is `(i, i)`), then the off-diagonal entries; the sums run in the
+    /// too if `with_magnitude`, all in pivot order (`x` is
+    /// [`Self::solution`], the diagonal from [`Self::pivot_diagonal`]). The pattern stores the diagonal first (entry `i`
+    /// is `(i, i)`), then the off-diagonal entries; the sums run in the
     /// pattern's order, as [`SymmetricPattern::symmetric_matvec`] does,
-    /// without its per-entry branch and range checks.
-    fn matvec(&mut self, x: &[f64], with_magnitude: bool) {
+    /// without its per-entry branch and range checks (the renumbering
+    /// changes where the terms go, not their order).
+    fn matvec(&mut self, with_magnitude: bool) {
         let dim = self.nw + self.m;
-        let (y, size) = (&mut self.residual, &mut self.magnitude);
-        let p = &self.pattern;
-        let off_diagonal = p.rows[dim..]
+        let (y, size, x) = (&mut self.residual, &mut self.magnitude, &self.solution);
+        let off_diagonal = self
+            .pivot_rows
             .iter()
-            .zip(&p.cols[dim..])
+            .zip(&self.pivot_cols)
             .zip(&self.values[dim..]);
         if with_magnitude {
-            let diagonal = y.iter_mut().zip(size.iter_mut());
-            for (((yi, si), &v), &xi) in diagonal.zip(&self.values[..dim]).zip(x) {
+            let diagonal = y.iter_mut().zip(size.iter_mut()).zip(&self.pivot_diagonal);
+            for (((yi, si), &v), &xi) in diagonal.zip(x) {
                 *yi = v * xi;
                 *si = yi.abs();
             }
@@ -641,7 +697,7 @@ impl Kkt {
                 size[c] += to_c.abs();
             }
         } else {
-            for ((yi, &v), &xi) in y.iter_mut().zip(&self.values[..dim]).zip(x) {
+            for ((yi, &v), &xi) in y.iter_mut().zip(&self.pivot_diagonal).zip(x) {
                 *yi = v * xi;
             }
             for ((&r, &c), &v) in off_diagonal {
@@ -651,16 +707,37 @@ impl Kkt {
         }
     }
 
+    /// Solves with the factor for a right-hand side in pivot order.
+    fn solve_pivot_order(&self, x: &mut [f64]) -> Result<(), LinSolveError> {
+        match &self.supernodal {
+            Some(f) => f.solve_in_place(x),
+            None => self.factor.solve_permuted_in_place(x),
+        }
+    }
+
     /// Solves `K sol = rhs` in place with up to `max_refinement` steps of
     /// iterative refinement against the assembled matrix without the static
     /// regularisation (the inertia-correction terms `δ_w`, `δ_c` stay).
+    /// The refinement runs in the factor's pivot order.
     pub fn solve(&mut self, rhs: &mut [f64], max_refinement: usize) -> Result<(), LinSolveError> {
-        self.rhs_copy.copy_from_slice(rhs);
-        self.stats.solves += 1;
-        match &self.supernodal {
-            Some(f) => f.solve_in_place(rhs)?,
-            None => self.factor.solve_in_place(rhs)?,
+        if rhs.len() != self.perm.len() {
+            return Err(LinSolveError::WrongLength {
+                expected: self.perm.len(),
+                got: rhs.len(),
+            });
         }
+        let pivot_values = self.rhs_copy.iter_mut().zip(&mut self.solution);
+        let diagonal = self.pivot_diagonal.iter_mut().zip(&self.perm);
+        for ((b, x), (d, &p)) in pivot_values.zip(diagonal) {
+            *b = rhs[p];
+            *x = rhs[p];
+            *d = self.values[p];
+        }
+        self.stats.solves += 1;
+        let mut solution = std::mem::take(&mut self.solution);
+        let solved = self.solve_pivot_order(&mut solution);
+        self.solution = solution;
+        solved?;
         let scale = 1.0 + self.rhs_copy.iter().fold(0.0f64, |a, &v| max_abs(a, v));
         // A residual entry summed from k terms of sizes t_j carries a rounding
         // error of up to about k ε Σ|t_j|: below that (for the largest row)
@@ -669,31 +746,23 @@ impl Kkt {
         let noise = self.longest_row as f64 * f64::EPSILON;
         let mut noise_floor = 0.0;
         let mut previous_worst = f64::INFINITY;
-        let nw = self.nw;
         for step in 0..max_refinement {
-            self.matvec(rhs, step == 0);
+            self.matvec(step == 0);
             if step == 0 {
                 let sizes = self.magnitude.iter().zip(&self.rhs_copy);
                 let largest = sizes.fold(0.0f64, |a, (s, b)| a.max(s + b.abs()));
                 noise_floor = noise * largest;
             }
-            // r = b − (K x − S x) with the static part S = ±ε, primal rows
-            // then dual rows (no per-row branch).
+            // r = b − (K x − S x) with the static part S = ±ε.
             let mut worst = 0.0f64;
-            let parts = [
-                (0..nw, self.static_reg),
-                (nw..self.residual.len(), -self.static_reg),
-            ];
-            for (range, static_part) in parts {
-                let (r, b, x) = (
-                    &mut self.residual[range.clone()],
-                    &self.rhs_copy[range.clone()],
-                    &rhs[range],
-                );
-                for ((r, b), x) in r.iter_mut().zip(b).zip(x) {
-                    *r = b - (*r - static_part * x);
-                    worst = max_abs(worst, *r);
-                }
+            let terms = self
+                .rhs_copy
+                .iter()
+                .zip(&self.solution)
+                .zip(&self.pivot_static);
+            for (r, ((b, x), static_part)) in self.residual.iter_mut().zip(terms) {
+                *r = b - (*r - static_part * x);
+                worst = max_abs(worst, *r);
             }
             // Converged, down to the rounding noise of the residual itself,
             // or stagnating (refinement cannot do better than the
@@ -704,13 +773,16 @@ impl Kkt {
             previous_worst = worst;
             // The residual is not needed after this step: solve in place.
             self.stats.solves += 1;
-            match &self.supernodal {
-                Some(f) => f.solve_in_place(&mut self.residual)?,
-                None => self.factor.solve_in_place(&mut self.residual)?,
-            }
-            for (x, c) in rhs.iter_mut().zip(&self.residual) {
+            let mut residual = std::mem::take(&mut self.residual);
+            let solved = self.solve_pivot_order(&mut residual);
+            self.residual = residual;
+            solved?;
+            for (x, c) in self.solution.iter_mut().zip(&self.residual) {
                 *x += c;
             }
+        }
+        for (&x, &p) in self.solution.iter().zip(&self.perm) {
+            rhs[p] = x;
         }
         Ok(())
     }
