@@ -19,7 +19,9 @@ pub struct SimplicialLdlt {
     /// `perm[k]` = original index of pivot `k`; `iperm` its inverse.
     perm: Vec<usize>,
     iperm: Vec<usize>,
-    /// Permuted upper triangle in CSC.
+    /// Permuted strict upper triangle in CSC; `a_values` holds its entries,
+    /// then the diagonal (pivot `k` at `a_colptr[n] + k`; zero where the
+    /// pattern has no diagonal entry).
     a_colptr: Vec<usize>,
     a_rowidx: Vec<usize>,
     a_values: Vec<f64>,
@@ -45,6 +47,8 @@ pub struct SimplicialLdlt {
     row_ptr: Vec<usize>,
     row_cols: Vec<usize>,
     row_slots: Vec<usize>,
+    /// `l_colptr[c]` of each entry of `row_cols` (where column `c` starts).
+    row_starts: Vec<usize>,
     // Numeric workspace.
     y_values: Vec<f64>,
     scratch: RefCell<Vec<f64>>,
@@ -94,16 +98,42 @@ impl SimplicialLdlt {
     /// Builds the permuted upper triangle and the map from entries to slots.
     fn build_permuted(&mut self, pattern: &SymmetricPattern) {
         let upper = PermutedUpper::new(pattern, &self.iperm);
-        self.a_values = vec![0.0; pattern.nnz()];
         self.entry_rows = pattern
             .rows
             .iter()
             .zip(&pattern.cols)
             .map(|(&r, &c)| (r, c))
             .collect();
-        self.a_colptr = upper.colptr.clone();
-        self.a_rowidx = upper.rowidx.clone();
-        self.entry_slot = upper.entry_slot.clone();
+        // The diagonal goes to its own slots after the strict upper part,
+        // so that the numeric scatter needs no test for it.
+        let n = self.n;
+        let mut off_slot = vec![NONE; upper.rowidx.len()];
+        self.a_colptr = Vec::with_capacity(n + 1);
+        self.a_colptr.push(0);
+        self.a_rowidx = Vec::with_capacity(upper.rowidx.len());
+        let mut diagonal_slot = vec![NONE; upper.rowidx.len()];
+        for k in 0..n {
+            for slot in upper.colptr[k]..upper.colptr[k + 1] {
+                let row = upper.rowidx[slot];
+                if row == k {
+                    diagonal_slot[slot] = k;
+                } else {
+                    off_slot[slot] = self.a_rowidx.len();
+                    self.a_rowidx.push(row);
+                }
+            }
+            self.a_colptr.push(self.a_rowidx.len());
+        }
+        let off = self.a_rowidx.len();
+        self.entry_slot = upper
+            .entry_slot
+            .iter()
+            .map(|&slot| match diagonal_slot[slot] {
+                NONE => off_slot[slot],
+                k => off + k,
+            })
+            .collect();
+        self.a_values = vec![0.0; off + n];
         let (etree, lnz) = upper.elimination_tree();
         self.etree = etree;
         self.l_colptr = Vec::with_capacity(self.n + 1);
@@ -145,10 +175,11 @@ impl SimplicialLdlt {
         self.row_ptr.push(0);
         self.row_cols = Vec::with_capacity(self.l_rowidx.len());
         self.row_slots = Vec::with_capacity(self.l_rowidx.len());
+        self.row_starts = Vec::with_capacity(self.l_rowidx.len());
         for k in 0..n {
             let mut count_y = 0;
             for &b in &self.a_rowidx[self.a_colptr[k]..self.a_colptr[k + 1]] {
-                if b == k || used[b] {
+                if used[b] {
                     continue;
                 }
                 used[b] = true;
@@ -177,6 +208,7 @@ impl SimplicialLdlt {
                 next_slot[c] = slot + 1;
                 self.row_cols.push(c);
                 self.row_slots.push(slot);
+                self.row_starts.push(self.l_colptr[c]);
             }
             self.row_ptr.push(self.row_cols.len());
         }
@@ -191,32 +223,34 @@ impl SimplicialLdlt {
         let mut inertia = Inertia::default();
         let a_colptr = &self.a_colptr[..];
         let a_rowidx = &self.a_rowidx[..];
-        let a_values = &self.a_values[..];
-        let l_colptr = &self.l_colptr[..];
+        let (a_values, a_diagonal) = self.a_values.split_at(a_rowidx.len());
         let l_rowidx = &self.l_rowidx[..];
         let l_values = &mut self.l_values[..];
-        let (row_ptr, row_cols, row_slots) =
-            (&self.row_ptr[..], &self.row_cols[..], &self.row_slots[..]);
+        let (row_ptr, row_cols, row_slots, row_starts) = (
+            &self.row_ptr[..],
+            &self.row_cols[..],
+            &self.row_slots[..],
+            &self.row_starts[..],
+        );
         let d = &mut self.d[..];
         let d_inv = &mut self.d_inv[..];
         let y = &mut self.y_values[..];
         y.iter_mut().for_each(|v| *v = 0.0);
-        for k in 0..n {
-            // Scatter column k of A into y.
-            let mut dk = 0.0;
+        for (k, &diagonal) in a_diagonal.iter().enumerate().take(n) {
+            // Scatter column k of A into y (the diagonal into d_k).
+            let mut dk = 0.0 + diagonal;
             let range = a_colptr[k]..a_colptr[k + 1];
             for (&b, &v) in a_rowidx[range.clone()].iter().zip(&a_values[range]) {
-                if b == k {
-                    dk += v;
-                } else {
-                    y[b] += v;
-                }
+                y[b] += v;
             }
             // Sparse triangular solve for row k of L, along its known
             // structure.
             let row = row_ptr[k]..row_ptr[k + 1];
-            for (&c, &slot) in row_cols[row.clone()].iter().zip(&row_slots[row]) {
-                let start = l_colptr[c];
+            let entries = row_cols[row.clone()]
+                .iter()
+                .zip(&row_slots[row.clone()])
+                .zip(&row_starts[row]);
+            for ((&c, &slot), &start) in entries {
                 let y_c = y[c];
                 y[c] = 0.0;
                 for (&r, &l) in l_rowidx[start..slot].iter().zip(&l_values[start..slot]) {

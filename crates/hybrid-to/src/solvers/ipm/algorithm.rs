@@ -8,8 +8,9 @@ use super::problem::IpmProblem;
 use super::restoration;
 use super::settings::{BarrierStrategy, IpmSettings};
 use super::steps::{
-    a_transpose_y, average_complementarity, barrier_objective, direction, factorise, kkt_errors,
-    least_squares_multipliers, max_step_dual, max_step_primal, norm_inf, residual, theta, Errors,
+    a_transpose_y, average_complementarity, barrier_error, barrier_objective, direction, factorise,
+    kkt_errors, least_squares_multipliers, max_step_dual, max_step_primal, norm_inf, residual,
+    theta, Errors,
 };
 use super::workspace::Workspace;
 use crate::nlp::{EvalError, EvalOutput, EvalRequest, HessianRequest, Iterate};
@@ -610,7 +611,7 @@ pub(crate) fn run(
         emit_header(loud);
     }
     loop {
-        let errors = kkt_errors(ws, 0.0);
+        let errors = kkt_errors(ws);
         record.iter = cfg.iter_offset + iter;
         record.objective = ws.cur.objective / ws.objective_scale;
         record.inf_pr = errors.primal;
@@ -681,7 +682,7 @@ pub(crate) fn run(
         }
         if !free_mode {
             loop {
-                let e_mu = kkt_errors(ws, mu).overall;
+                let e_mu = barrier_error(ws, &errors, mu);
                 if (e_mu <= s.barrier_tol_factor * mu || tiny_step) && mu > mu_min {
                     tiny_step = false;
                     if s.barrier_strategy == BarrierStrategy::Adaptive {
@@ -696,7 +697,6 @@ pub(crate) fn run(
                     break;
                 }
             }
-            kkt_errors(ws, 0.0);
         }
         let tau = s.tau_min.max(1.0 - mu);
         if let Err(e) = ensure_hessian(problem, ws) {

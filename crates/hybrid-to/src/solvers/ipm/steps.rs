@@ -198,11 +198,15 @@ pub(crate) struct Errors {
     pub compl: f64,
     /// `max(dual/s_d, primal, compl/s_c)`.
     pub overall: f64,
+    /// Ipopt's dual scale `s_d` of `overall`.
+    pub dual_scale: f64,
+    /// Ipopt's complementarity scale `s_c` of `overall`.
+    pub compl_scale: f64,
 }
 
-/// Ipopt's scaled KKT error for barrier parameter `mu` (0: the NLP's).
-/// Fills `ws.grad_lag`; needs `ws.aty` current.
-pub(crate) fn kkt_errors(ws: &mut Workspace, mu: f64) -> Errors {
+/// Ipopt's scaled KKT error of the NLP (barrier parameter 0); needs
+/// `ws.aty` current.
+pub(crate) fn kkt_errors(ws: &Workspace) -> Errors {
     let layout = &ws.layout;
     let mut dual = 0.0f64;
     let mut compl = 0.0f64;
@@ -218,14 +222,13 @@ pub(crate) fn kkt_errors(ws: &mut Workspace, mu: f64) -> Errors {
         } else {
             gf + ws.aty[i] - ws.zl[i] + ws.zu[i]
         };
-        ws.grad_lag[i] = g;
         dual = max_abs(dual, g);
         if layout.has_lower[i] {
-            compl = max_abs(compl, (ws.w[i] - layout.lower[i]) * ws.zl[i] - mu);
+            compl = max_abs(compl, (ws.w[i] - layout.lower[i]) * ws.zl[i]);
             z_sum += ws.zl[i].abs();
         }
         if layout.has_upper[i] {
-            compl = max_abs(compl, (layout.upper[i] - ws.w[i]) * ws.zu[i] - mu);
+            compl = max_abs(compl, (layout.upper[i] - ws.w[i]) * ws.zu[i]);
             z_sum += ws.zu[i].abs();
         }
     }
@@ -240,7 +243,28 @@ pub(crate) fn kkt_errors(ws: &mut Workspace, mu: f64) -> Errors {
         primal,
         compl,
         overall: (dual / s_d).max(primal).max(compl / s_c),
+        dual_scale: s_d,
+        compl_scale: s_c,
     }
+}
+
+/// The scaled KKT error of the barrier problem for `mu` at the point
+/// `errors` (from [`kkt_errors`]) describes: only the complementarity
+/// depends on `mu`, so only it is recomputed.
+pub(crate) fn barrier_error(ws: &Workspace, errors: &Errors, mu: f64) -> f64 {
+    let layout = &ws.layout;
+    let mut compl = 0.0f64;
+    for i in 0..layout.nw {
+        if layout.has_lower[i] {
+            compl = max_abs(compl, (ws.w[i] - layout.lower[i]) * ws.zl[i] - mu);
+        }
+        if layout.has_upper[i] {
+            compl = max_abs(compl, (layout.upper[i] - ws.w[i]) * ws.zu[i] - mu);
+        }
+    }
+    (errors.dual / errors.dual_scale)
+        .max(errors.primal)
+        .max(compl / errors.compl_scale)
 }
 
 /// Solves for the search direction with barrier parameter `mu`; the

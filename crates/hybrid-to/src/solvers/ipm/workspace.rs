@@ -46,8 +46,6 @@ pub(crate) struct Workspace {
     pub grad_phi: Vec<f64>,
     /// `Aᵀ y` over `w`.
     pub aty: Vec<f64>,
-    /// Gradient of the Lagrangian over `w`.
-    pub grad_lag: Vec<f64>,
     pub filter: Filter,
     /// KKT-error references of the adaptive barrier globalisation.
     pub kkt_refs: Vec<f64>,
@@ -97,7 +95,6 @@ impl Workspace {
             sigma: vec![0.0; nw],
             grad_phi: vec![0.0; nw],
             aty: vec![0.0; nw],
-            grad_lag: vec![0.0; nw],
             filter: Filter::with_capacity(64),
             kkt_refs: Vec::with_capacity(8),
             log: Vec::with_capacity(256),
