@@ -27,9 +27,14 @@ pub struct SimplicialLdlt {
     a_values: Vec<f64>,
     /// Slot in `a_values` of each input entry.
     entry_slot: Vec<usize>,
-    /// Original row of each input entry (for row maxima).
-    entry_rows: Vec<(usize, usize)>,
-    row_max: Vec<f64>,
+    /// The slots in `a_values` of row `k` of the permuted matrix (both
+    /// triangles): `pivot_slots[pivot_slots_ptr[k]..pivot_slots_ptr[k + 1]]`,
+    /// for the row maximum of the zero-pivot test.
+    pivot_slots_ptr: Vec<usize>,
+    pivot_slots: Vec<usize>,
+    /// Largest `|K_ij|` of the current values: a pivot above the tolerance
+    /// times it needs no row maximum.
+    largest: f64,
     etree: Vec<usize>,
     l_colptr: Vec<usize>,
     l_rowidx: Vec<usize>,
@@ -98,12 +103,6 @@ impl SimplicialLdlt {
     /// Builds the permuted upper triangle and the map from entries to slots.
     fn build_permuted(&mut self, pattern: &SymmetricPattern) {
         let upper = PermutedUpper::new(pattern, &self.iperm);
-        self.entry_rows = pattern
-            .rows
-            .iter()
-            .zip(&pattern.cols)
-            .map(|(&r, &c)| (r, c))
-            .collect();
         // The diagonal goes to its own slots after the strict upper part,
         // so that the numeric scatter needs no test for it.
         let n = self.n;
@@ -134,6 +133,33 @@ impl SimplicialLdlt {
             })
             .collect();
         self.a_values = vec![0.0; off + n];
+        // Row k's slots, both triangles.
+        let pivots = || {
+            let pairs = pattern.rows.iter().zip(&pattern.cols).zip(&self.entry_slot);
+            pairs.map(|((&r, &c), &slot)| (self.iperm[r], self.iperm[c], slot))
+        };
+        let mut count = vec![0usize; n + 1];
+        for (i, j, _) in pivots() {
+            count[i + 1] += 1;
+            if i != j {
+                count[j + 1] += 1;
+            }
+        }
+        for k in 0..n {
+            count[k + 1] += count[k];
+        }
+        let mut slots = vec![0; count[n]];
+        let mut next = count.clone();
+        for (i, j, slot) in pivots() {
+            slots[next[i]] = slot;
+            next[i] += 1;
+            if i != j {
+                slots[next[j]] = slot;
+                next[j] += 1;
+            }
+        }
+        self.pivot_slots_ptr = count;
+        self.pivot_slots = slots;
         let (etree, lnz) = upper.elimination_tree();
         self.etree = etree;
         self.l_colptr = Vec::with_capacity(self.n + 1);
@@ -261,8 +287,18 @@ impl SimplicialLdlt {
                 dk -= y_c * l;
             }
             d[k] = dk;
-            let threshold = self.zero_pivot_tolerance * self.row_max[self.perm[k]];
-            if dk.abs() <= threshold || dk == 0.0 || !dk.is_finite() {
+            // |d_k| ≤ tol · max_j |K_kj|, with the row maximum only taken
+            // when |d_k| is that small against the largest entry (the same
+            // test: the row maximum is at most the largest entry).
+            let tol = self.zero_pivot_tolerance;
+            let small = dk.abs() <= tol * self.largest && {
+                let row = self.pivot_slots_ptr[k]..self.pivot_slots_ptr[k + 1];
+                let row_max = self.pivot_slots[row]
+                    .iter()
+                    .fold(0.0f64, |m, &slot| max_abs(m, self.a_values[slot]));
+                dk.abs() <= tol * row_max
+            };
+            if small || dk == 0.0 || !dk.is_finite() {
                 inertia.zero += 1;
                 self.zero_pivot_node = Some(self.perm[k]);
                 return inertia;
@@ -356,7 +392,6 @@ impl SymmetricFactor for SimplicialLdlt {
             self.iperm[v] = k;
         }
         self.build_permuted(pattern);
-        self.row_max = vec![0.0; self.n];
         self.symbolic();
         self.analysed = true;
         Ok(())
@@ -374,16 +409,15 @@ impl SymmetricFactor for SimplicialLdlt {
         }
         self.factored = false;
         self.zero_pivot_node = None;
-        self.row_max.iter_mut().for_each(|m| *m = 0.0);
-        let entries = values.iter().zip(&self.entry_slot).zip(&self.entry_rows);
-        for (k, ((&v, &slot), &(r, c))) in entries.enumerate() {
-            if !v.is_finite() {
-                return Err(LinSolveError::NonFinite(k));
-            }
-            self.a_values[slot] = v;
-            self.row_max[r] = max_abs(self.row_max[r], v);
-            self.row_max[c] = max_abs(self.row_max[c], v);
+        if let Some(k) = values.iter().position(|v| !v.is_finite()) {
+            return Err(LinSolveError::NonFinite(k));
         }
+        let mut largest = 0.0f64;
+        for (&v, &slot) in values.iter().zip(&self.entry_slot) {
+            self.a_values[slot] = v;
+            largest = max_abs(largest, v);
+        }
+        self.largest = largest;
         let inertia = self.numeric();
         self.factored = inertia.zero == 0;
         Ok(inertia)
@@ -449,6 +483,42 @@ mod tests {
         let inertia = f.factor(&[1.0, 0.0]).unwrap();
         assert_eq!(inertia.zero, 1);
         assert!(f.solve_in_place(&mut [1.0, 1.0]).is_err());
+    }
+
+    #[test]
+    fn pivot_order_solve_matches_the_permuted_solve() {
+        let (pattern, values) = kkt_example();
+        let mut f = SimplicialLdlt::new();
+        f.analyse(&pattern).unwrap();
+        f.factor(&values).unwrap();
+        let b = [0.3, -1.0, 2.0];
+        let mut x = b;
+        f.solve_in_place(&mut x).unwrap();
+        let perm = f.permutation().to_vec();
+        let mut z: Vec<f64> = perm.iter().map(|&p| b[p]).collect();
+        f.solve_permuted_in_place(&mut z).unwrap();
+        for (k, &p) in perm.iter().enumerate() {
+            assert_eq!(z[k].to_bits(), x[p].to_bits());
+        }
+        assert!(f.solve_permuted_in_place(&mut [0.0; 2]).is_err());
+    }
+
+    #[test]
+    fn zero_pivot_test_is_relative_to_the_pivot_row() {
+        // A pivot far below the largest entry but not below its own row is
+        // not zero; one below its own row's scale is.
+        let pattern = SymmetricPattern {
+            dim: 3,
+            rows: vec![0, 1, 2, 2],
+            cols: vec![0, 1, 2, 1],
+        };
+        let mut f = SimplicialLdlt::new();
+        f.analyse(&pattern).unwrap();
+        let inertia = f.factor(&[1e12, 1e-6, 4e-6, 1e-6]).unwrap();
+        assert!(inertia.is(3, 0), "{inertia:?}");
+        let inertia = f.factor(&[1e12, 1.0, 1.0 + 1e-15, 1.0]).unwrap();
+        assert_eq!(inertia.zero, 1, "{inertia:?}");
+        assert_eq!(f.zero_pivot_node().map(|n| n >= 1), Some(true));
     }
 
     #[test]
