@@ -287,6 +287,53 @@ fn warm_replan_after_4_ms_takes_fewer_iterations_than_cold() {
 }
 
 #[test]
+fn a_graded_approach_puts_knots_near_contact_and_replans_warm() {
+    let mut config = PlannerConfig::default();
+    config.approach_step_ratio = 0.6;
+    let input = swing_input();
+    let mut planner =
+        Planner::new(config.clone(), PlannerVariant::Aware).unwrap_or_else(|e| panic!("{e}"));
+    let first = planner.plan(&input).unwrap_or_else(|e| panic!("{e}"));
+    let details = planner
+        .last_details()
+        .cloned()
+        .unwrap_or_else(|| panic!("no details"));
+    check_solution(&first, &details, &config);
+    // The approach samples sit on the geometric grid from t0 to the contact.
+    let approach = input.contact_time_guess - input.t0;
+    let scales = config.approach_step_scales();
+    let free: Vec<f64> = first.arms[0]
+        .samples
+        .iter()
+        .filter(|s| s.mode == ContactMode::Free)
+        .map(|s| s.t)
+        .collect();
+    assert_eq!(free.len(), scales.len() + 1);
+    let mut t = input.t0;
+    for (k, scale) in scales.iter().enumerate() {
+        assert!((free[k] - t).abs() < 1e-12, "knot {k}: {} vs {t}", free[k]);
+        t += scale * approach / scales.len() as f64;
+    }
+    assert!((free[scales.len()] - input.contact_time_guess).abs() < 1e-12);
+    let last_step = free[scales.len()] - free[scales.len() - 1];
+    assert!(
+        last_step < 0.25 * approach / scales.len() as f64,
+        "{last_step}"
+    );
+    // A re-plan 4 ms later re-samples the previous approach on its own grid.
+    let predictor = Predictor::new(
+        &input.body,
+        &input.environment,
+        &PredictorSettings::default(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let next = shifted_input(&input, &predictor, &first, input.t0 + 0.004);
+    let warm = planner.plan(&next).unwrap_or_else(|e| panic!("{e}"));
+    assert!(warm.stats.warm && warm.stats.converged, "{:?}", warm.stats);
+    assert!(warm.stats.iterations < first.stats.iterations);
+}
+
+#[test]
 fn bad_input_gives_typed_errors() {
     let mut planner = Planner::new(PlannerConfig::default(), PlannerVariant::Aware)
         .unwrap_or_else(|e| panic!("{e}"));

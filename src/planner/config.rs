@@ -33,6 +33,11 @@ pub struct PlannerConfig {
     /// Intervals of the approach (free) phase, `≥ 1`. Default 6. The free
     /// phase spans `[t0, t_c]` with equal, fixed steps.
     pub free_intervals: usize,
+    /// Ratio of consecutive approach steps, in `(0, 1]`. Default 1 (equal steps).
+    /// Below 1 the steps shrink geometrically toward contact, so that the face
+    /// constraints (standoff, landing cap, clearance) have knots in the last tens of
+    /// milliseconds, where a fast object sweeps its face past the pad.
+    pub approach_step_ratio: f64,
     /// Intervals of the soft (compression) phase, `≥ 1`. Default 4.
     pub soft_intervals: usize,
     /// Intervals of the stiff (restitution) phase, `≥ 1`. Default 4. The
@@ -216,6 +221,7 @@ impl Default for PlannerConfig {
     fn default() -> Self {
         Self {
             free_intervals: 6,
+            approach_step_ratio: 1.0,
             soft_intervals: 4,
             stiff_intervals: 4,
             contact_dt_bounds: [0.01, 0.1],
@@ -292,6 +298,20 @@ impl PlannerConfig {
             .map(|b| b + Vector3::new(0.0, 0.0, self.joint2_height))
     }
 
+    /// Length of each approach step relative to the mean step `(t_c − t0) / nf`: a
+    /// geometric series of ratio [`Self::approach_step_ratio`] with mean 1.
+    pub fn approach_step_scales(&self) -> Vec<f64> {
+        let q = self.approach_step_ratio;
+        let mut w = Vec::with_capacity(self.free_intervals);
+        let mut x = 1.0;
+        for _ in 0..self.free_intervals {
+            w.push(x);
+            x *= q;
+        }
+        let mean = w.iter().sum::<f64>() / w.len().max(1) as f64;
+        w.iter().map(|x| x / mean).collect()
+    }
+
     /// Total contact intervals (soft + stiff).
     pub fn contact_intervals(&self) -> usize {
         self.soft_intervals + self.stiff_intervals
@@ -337,6 +357,10 @@ impl PlannerConfig {
             if v == 0 || v > 64 {
                 return Err(bad(name, "must lie in 1..=64"));
             }
+        }
+        let q = self.approach_step_ratio;
+        if !(q.is_finite() && q > 0.0 && q <= 1.0) {
+            return Err(bad("approach_step_ratio", "must lie in (0, 1]"));
         }
         if self.max_iter == 0 {
             return Err(bad("max_iter", "must be >= 1"));
@@ -436,6 +460,29 @@ impl PlannerConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn approach_steps_shrink_geometrically_with_mean_one() {
+        let equal = PlannerConfig::default().approach_step_scales();
+        assert_eq!(equal, vec![1.0; 6]);
+        let graded = PlannerConfig {
+            approach_step_ratio: 0.6,
+            ..PlannerConfig::default()
+        };
+        let s = graded.approach_step_scales();
+        assert_eq!(s.len(), 6);
+        assert!((s.iter().sum::<f64>() - 6.0).abs() < 1e-12);
+        for w in s.windows(2) {
+            assert!((w[1] / w[0] - 0.6).abs() < 1e-12);
+        }
+        for q in [0.0, -0.5, 1.5, f64::NAN] {
+            let bad = PlannerConfig {
+                approach_step_ratio: q,
+                ..PlannerConfig::default()
+            };
+            assert!(bad.validate().is_err(), "{q}");
+        }
+    }
 
     #[test]
     fn default_is_valid_and_round_trips() {

@@ -375,14 +375,16 @@ fn add_constraints<'g>(
         }
     }
     let dtf = sym.par(param::DT_FREE);
+    let scales = config.approach_step_scales();
     for (k, centre) in centres.iter().enumerate() {
         let centre = [centre.x, centre.y, centre.z].map(c);
         // Pad approach: trapezoidal positions; the last knot is the contact point.
         for n in 0..l.nf {
             let (x0, v0) = sym.pad_free(k, n);
             let (x1, v1) = sym.pad_free(k, n + 1);
+            let h = dtf * scales.get(n).copied().unwrap_or(1.0);
             let r: Vec<S<'g>> = (0..3)
-                .map(|i| x1[i] - x0[i] - dtf * 0.5 * (v0[i] + v1[i]))
+                .map(|i| x1[i] - x0[i] - h * 0.5 * (v0[i] + v1[i]))
                 .collect();
             rows.eq(&format!("pad{k} approach n={n}"), &r)?;
         }
@@ -473,14 +475,16 @@ fn add_cost<'g>(
     let aware = l.variant == PlannerVariant::Aware;
     let (wv, wf, wa) = (config.w_velocity, config.w_force, config.w_acceleration);
     let dtf = sym.par(param::DT_FREE);
+    let scales = config.approach_step_scales();
     // Approach: speed² integral and acceleration regulariser.
     for n in 0..l.nf {
         let mut j = c(0.0);
+        let h = dtf * scales.get(n).copied().unwrap_or(1.0);
         for k in 0..2 {
             let (_, v0) = sym.pad_free(k, n);
             let (_, v1) = sym.pad_free(k, n + 1);
-            j += dtf * 0.5 * wv * (norm2(&v0) + norm2(&v1));
-            j += norm2(&sub(&v1, &v0)) * wa / dtf;
+            j += h * 0.5 * wv * (norm2(&v0) + norm2(&v1));
+            j += norm2(&sub(&v1, &v0)) * wa / h;
         }
         builder.add_cost_expr(&format!("approach n={n}"), j)?;
     }

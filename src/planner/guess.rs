@@ -81,7 +81,7 @@ pub(crate) fn cold_guess(
         let start = input.arms.get(k).map_or(target, |a| a.position);
         let mean_velocity = (target - start) / approach_time;
         for n in 1..=layout.nf {
-            let s = n as f64 / layout.nf as f64;
+            let s = prep.approach_offset(n) / prep.approach_offset(layout.nf);
             if let Some(&at) = layout.pad_x[k].get(n - 1) {
                 let xe = start + (target - start) * s;
                 put(&mut x, at, xe.as_slice());
@@ -171,8 +171,7 @@ pub(crate) fn cold_guess(
 pub(crate) fn shifted_guess(
     layout: &Layout,
     previous: &[f64],
-    previous_t0: f64,
-    previous_dt_free: f64,
+    grid: &PreviousApproach<'_>,
     prep: &Prepared,
     params: &[f64],
 ) -> Vec<f64> {
@@ -190,9 +189,8 @@ pub(crate) fn shifted_guess(
         if let Some(l) = last {
             knots.push(l);
         }
-        let s = ((t - previous_t0) / previous_dt_free).max(0.0);
-        let i = (s.floor() as usize).min(knots.len().saturating_sub(2));
-        let w = (s - i as f64).clamp(0.0, 1.0);
+        let s = ((t - grid.t0) / grid.dt_free).max(0.0);
+        let (i, w) = locate(grid.offsets, s, knots.len());
         let a = knots.get(i).copied().unwrap_or(start);
         let b = knots.get(i + 1).copied().unwrap_or(a);
         a + (b - a) * w
@@ -214,7 +212,7 @@ pub(crate) fn shifted_guess(
             })
         };
         for n in 1..layout.nf {
-            let t = prep.t0 + n as f64 * prep.dt_free;
+            let t = prep.approach_time(n);
             if let Some(&at) = layout.pad_x[k].get(n - 1) {
                 let v = sample(&layout.pad_x[k], x0, Some(contact_point), t);
                 put(&mut x, at, v.as_slice());
@@ -228,6 +226,34 @@ pub(crate) fn shifted_guess(
     move_contact_states(&mut x, layout, previous, params);
     set_parameters(&mut x, layout, params);
     x
+}
+
+/// The approach grid of the previous solve.
+pub(crate) struct PreviousApproach<'a> {
+    /// Its `t0` (s).
+    pub t0: f64,
+    /// Its mean approach step (s).
+    pub dt_free: f64,
+    /// Its knots in units of `dt_free` from `t0`.
+    pub offsets: &'a [f64],
+}
+
+/// The interval `[offsets[i], offsets[i + 1]]` holding `s` among the first `len`
+/// knots and the fraction `w ∈ [0, 1]` of the way through it (clamped at both ends).
+/// For the equal grid `0, 1, …` this is `(⌊s⌋, s − ⌊s⌋)`.
+fn locate(offsets: &[f64], s: f64, len: usize) -> (usize, f64) {
+    let last = len.min(offsets.len()).saturating_sub(2);
+    let i = offsets
+        .iter()
+        .take(last + 1)
+        .rposition(|&o| o <= s)
+        .unwrap_or(0);
+    let (a, b) = (
+        offsets.get(i).copied().unwrap_or(s),
+        offsets.get(i + 1).copied().unwrap_or(s),
+    );
+    let w = if b > a { (s - a) / (b - a) } else { 0.0 };
+    (i, w.clamp(0.0, 1.0))
 }
 
 /// Moves the previous contact-phase object states with the change of the predicted

@@ -27,7 +27,12 @@ pub(crate) struct Prepared {
     pub structure: Structure,
     pub t0: f64,
     pub contact_time: f64,
+    /// Mean approach step `(t_c − t0) / nf` (s); step `n` is this times
+    /// [`PlannerConfig::approach_step_scales`]`[n]`.
     pub dt_free: f64,
+    /// Approach knots `0..=nf` in units of `dt_free` from `t0` (`0, 1, …, nf` with
+    /// equal steps).
+    pub approach_offsets: Vec<f64>,
     /// Predicted object states at the approach knots `0..=nf` (the last at contact).
     pub approach: Vec<RigidBodyState>,
     /// `R_c`.
@@ -207,7 +212,12 @@ pub(crate) fn prepare(
     let dt_free = approach_time / nf as f64;
     let predictor = Predictor::new(body, &input.environment, &PredictorSettings::default())
         .map_err(|e| PlannerError::Prediction(e.to_string()))?;
-    let times: Vec<f64> = (1..=nf).map(|n| input.t0 + n as f64 * dt_free).collect();
+    let approach_offsets = knot_offsets(&config.approach_step_scales());
+    let times: Vec<f64> = approach_offsets
+        .iter()
+        .skip(1)
+        .map(|o| input.t0 + o * dt_free)
+        .collect();
     let knots = predictor
         .predict(input.t0, &input.object_state, &times)
         .map_err(|e| PlannerError::Prediction(e.to_string()))?;
@@ -241,6 +251,7 @@ pub(crate) fn prepare(
         t0: input.t0,
         contact_time: input.contact_time_guess,
         dt_free,
+        approach_offsets,
         approach,
         rotation,
         omega_body,
@@ -249,6 +260,19 @@ pub(crate) fn prepare(
         final_velocity,
         clearance_box: body.dimensions * 0.5 + Vector3::repeat(config.pad_radius),
     })
+}
+
+/// Cumulative sums `0, s₀, s₀ + s₁, …` of the step `scales` (exact integers for
+/// equal steps).
+fn knot_offsets(scales: &[f64]) -> Vec<f64> {
+    let mut offsets = Vec::with_capacity(scales.len() + 1);
+    let mut sum = 0.0;
+    offsets.push(sum);
+    for s in scales {
+        sum += s;
+        offsets.push(sum);
+    }
+    offsets
 }
 
 /// How far inside the object an inactive approach plane is moved (m).
@@ -262,6 +286,22 @@ const OPEN_CLEARANCE: f64 = 10.0;
 const OPEN_CLOSING_SPEED: f64 = 100.0;
 
 impl Prepared {
+    /// Approach knot `n` in units of `dt_free` from `t0`.
+    pub fn approach_offset(&self, n: usize) -> f64 {
+        let last = self.approach_offsets.last().copied().unwrap_or(0.0);
+        self.approach_offsets.get(n).copied().unwrap_or(last)
+    }
+
+    /// Time of approach knot `n` (s).
+    pub fn approach_time(&self, n: usize) -> f64 {
+        self.t0 + self.approach_offset(n) * self.dt_free
+    }
+
+    /// Length of approach step `n`, from knot `n` to `n + 1` (s).
+    pub fn approach_step(&self, n: usize) -> f64 {
+        (self.approach_offset(n + 1) - self.approach_offset(n)) * self.dt_free
+    }
+
     /// The parameter block of `layout` for this input; `landing`: whether the landing
     /// cap applies (warm solves only, see [`PlannerConfig::landing_speed_margin`]).
     pub fn parameters(
@@ -301,7 +341,8 @@ impl Prepared {
                 let r = s.orientation.to_rotation_matrix().into_inner();
                 let at = layout.plane(k, n) - layout.params;
                 let normal = r * c.normal;
-                let lead = (layout.nf - n) as f64 * self.dt_free;
+                let lead =
+                    (self.approach_offset(layout.nf) - self.approach_offset(n)) * self.dt_free;
                 let near = (s.position - contact.position).norm() <= config.approach_guard_distance;
                 let aware = self.structure.variant == PlannerVariant::Aware;
                 // Landing cap `v² <= 2 a (g + standoff) + m²` on the closing speed `v`

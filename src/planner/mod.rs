@@ -287,6 +287,8 @@ struct Previous {
     solution: Solution,
     t0: f64,
     dt_free: f64,
+    /// Its approach knots in units of `dt_free` from `t0`.
+    approach_offsets: Vec<f64>,
     /// Solved by [`Planner::prime`] for a nominal input, not for this run's data.
     stored: bool,
 }
@@ -464,8 +466,11 @@ impl Planner {
                 let x = guess::shifted_guess(
                     &compiled.layout,
                     &prev.solution.x,
-                    prev.t0,
-                    prev.dt_free,
+                    &guess::PreviousApproach {
+                        t0: prev.t0,
+                        dt_free: prev.dt_free,
+                        offsets: &prev.approach_offsets,
+                    },
                     &prep,
                     &params,
                 );
@@ -545,6 +550,7 @@ impl Planner {
                 solution,
                 t0: prep.t0,
                 dt_free: prep.dt_free,
+                approach_offsets: prep.approach_offsets.clone(),
                 stored: false,
             });
         } else if self.previous.as_ref().is_some_and(|p| p.stored) {

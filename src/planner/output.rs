@@ -131,7 +131,7 @@ pub(crate) fn assemble(
         for n in 0..=l.nf {
             let (xe, ve) = sym.pad_free(k, n);
             let acc = if n < l.nf {
-                (v3(sym.pad_free(k, n + 1).1) - v3(ve)) / prep.dt_free
+                (v3(sym.pad_free(k, n + 1).1) - v3(ve)) / prep.approach_step(n)
             } else {
                 Vector3::zeros()
             };
@@ -139,7 +139,7 @@ pub(crate) fn assemble(
                 note_workspace(&v3(xe));
             }
             samples.push(PlanSample {
-                t: prep.t0 + n as f64 * prep.dt_free,
+                t: prep.approach_time(n),
                 mode: ContactMode::Free,
                 position: v3(xe),
                 velocity: v3(ve),
@@ -234,7 +234,7 @@ pub(crate) fn assemble(
         .enumerate()
         .take(l.nf)
         .map(|(n, s)| ObjectSample {
-            t: prep.t0 + n as f64 * prep.dt_free,
+            t: prep.approach_time(n),
             state: *s,
         })
         .collect();
