@@ -225,6 +225,16 @@ fn aware_matches_velocities_and_plans_lower_peaks_than_agnostic() {
 }
 
 /// `input` moved to `t`: the object predicted there, the pads where `plan` has them.
+/// The input's own environment model, as the pipeline predicts with it.
+fn predictor_of(input: &PlanningInput) -> Predictor {
+    Predictor::new(
+        &input.body,
+        &input.environment,
+        &PredictorSettings::default(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
 fn shifted_input(
     input: &PlanningInput,
     predictor: &Predictor,
@@ -261,12 +271,7 @@ fn warm_replan_after_4_ms_takes_fewer_iterations_than_cold() {
             .unwrap_or_else(|e| panic!("{e}"));
         let first = planner.plan(&input).unwrap_or_else(|e| panic!("{e}"));
         assert!(first.stats.converged && !first.stats.warm);
-        let predictor = Predictor::new(
-            &input.body,
-            &input.environment,
-            &PredictorSettings::default(),
-        )
-        .unwrap_or_else(|e| panic!("{e}"));
+        let predictor = predictor_of(&input);
         let next = shifted_input(&input, &predictor, &first, input.t0 + 0.004);
         let warm = planner.plan(&next).unwrap_or_else(|e| panic!("{e}"));
         let mut cold_planner = Planner::new(PlannerConfig::default(), PlannerVariant::Aware)
@@ -321,12 +326,7 @@ fn a_graded_approach_puts_knots_near_contact_and_replans_warm() {
         "{last_step}"
     );
     // A re-plan 4 ms later re-samples the previous approach on its own grid.
-    let predictor = Predictor::new(
-        &input.body,
-        &input.environment,
-        &PredictorSettings::default(),
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+    let predictor = predictor_of(&input);
     let next = shifted_input(&input, &predictor, &first, input.t0 + 0.004);
     let warm = planner.plan(&next).unwrap_or_else(|e| panic!("{e}"));
     assert!(warm.stats.warm && warm.stats.converged, "{:?}", warm.stats);
@@ -538,12 +538,7 @@ fn replan_every_4ms(
     let mut planner =
         Planner::new(config.clone(), PlannerVariant::Aware).unwrap_or_else(|e| panic!("{e}"));
     let first = planner.plan(input).unwrap_or_else(|e| panic!("{e}"));
-    let predictor = Predictor::new(
-        &input.body,
-        &input.environment,
-        &PredictorSettings::default(),
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+    let predictor = predictor_of(input);
     let mut plan = first.clone();
     let mut t = input.t0;
     while t + 0.004 < input.contact_time_guess - before_contact {
