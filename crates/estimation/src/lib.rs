@@ -55,6 +55,7 @@ pub mod evaluation;
 mod filter;
 mod measurement;
 mod predictor;
+mod simd;
 mod sparse;
 mod state;
 

@@ -157,8 +157,39 @@ pub(crate) fn congruence_dense_into<const N: usize>(
 ///
 /// `h = p f^T` (= `(f p)^T`) by column updates: column j of h is the sum of the columns of
 /// p weighted by row j of f. Then `f h` on the lower triangle, two columns at a time
-/// ([`lower_pair`]).
+/// ([`lower_pair`]). On x86-64 CPUs with AVX2 and FMA (detected at run time) the same
+/// loops run compiled for them, with fused multiply-adds ([`crate::simd`]); the result
+/// differs from the portable SSE2 one by round-off only.
 pub(crate) fn congruence_lower_into<const N: usize>(
+    f_rows: &[[f64; N]; N],
+    f: &Square<N>,
+    p: &Square<N>,
+    out: &mut Square<N>,
+) {
+    crate::simd::run(CongruenceLower { f_rows, f, p, out });
+}
+
+/// The arguments of [`congruence_lower_into`], as a [`crate::simd::Kernel`].
+struct CongruenceLower<'a, const N: usize> {
+    f_rows: &'a [[f64; N]; N],
+    f: &'a Square<N>,
+    p: &'a Square<N>,
+    out: &'a mut Square<N>,
+}
+
+impl<const N: usize> crate::simd::Kernel for CongruenceLower<'_, N> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<const FUSED: bool>(self) {
+        congruence_lower_with::<N, FUSED>(self.f_rows, self.f, self.p, self.out);
+    }
+}
+
+/// [`congruence_lower_into`] with plain (`FUSED = false`, the portable path) or fused
+/// multiply-adds.
+#[inline(always)]
+pub(crate) fn congruence_lower_with<const N: usize, const FUSED: bool>(
     f_rows: &[[f64; N]; N],
     f: &Square<N>,
     p: &Square<N>,
@@ -168,20 +199,40 @@ pub(crate) fn congruence_lower_into<const N: usize>(
     for (h_col, f_row) in h.as_mut_slice().chunks_exact_mut(N).zip(f_rows) {
         let mut acc = [0.0; N];
         for (p_col, &s) in p.as_slice().chunks_exact(N).zip(f_row) {
-            axpy(&mut acc, p_col, s);
+            axpy_with::<N, FUSED>(&mut acc, p_col, s);
         }
         h_col.copy_from_slice(&acc);
     }
-    lower_pair::<N, 0>(f, &h, out);
-    lower_pair::<N, 2>(f, &h, out);
-    lower_pair::<N, 4>(f, &h, out);
-    lower_pair::<N, 6>(f, &h, out);
-    lower_pair::<N, 8>(f, &h, out);
-    lower_pair::<N, 10>(f, &h, out);
+    lower_pair::<N, 0, FUSED>(f, &h, out);
+    lower_pair::<N, 2, FUSED>(f, &h, out);
+    lower_pair::<N, 4, FUSED>(f, &h, out);
+    lower_pair::<N, 6, FUSED>(f, &h, out);
+    lower_pair::<N, 8, FUSED>(f, &h, out);
+    lower_pair::<N, 10, FUSED>(f, &h, out);
     for j in 12..N {
         for i in j..N {
-            out[(i, j)] = (0..N).map(|k| f[(i, k)] * h[(k, j)]).sum();
+            out[(i, j)] = (0..N).fold(0.0, |acc, k| mul_add::<FUSED>(acc, f[(i, k)], h[(k, j)]));
         }
+    }
+}
+
+/// `acc + a b`: fused (one rounding) when `FUSED`, which only code compiled with the FMA
+/// instructions enabled ([`crate::simd`]) asks for (elsewhere `mul_add` is a library
+/// call); otherwise the plain product and sum.
+#[inline(always)]
+pub(crate) fn mul_add<const FUSED: bool>(acc: f64, a: f64, b: f64) -> f64 {
+    if FUSED {
+        a.mul_add(b, acc)
+    } else {
+        acc + a * b
+    }
+}
+
+/// `acc += col * s`, plain or fused ([`mul_add`]).
+#[inline(always)]
+fn axpy_with<const N: usize, const FUSED: bool>(acc: &mut [f64; N], col: &[f64], s: f64) {
+    for (a, c) in acc.iter_mut().zip(col) {
+        *a = mul_add::<FUSED>(*a, *c, s);
     }
 }
 
@@ -208,7 +259,11 @@ pub(crate) fn mirror_upper<const N: usize>(a: &mut Square<N>) {
 /// range is fixed at compile time (vectorised, no bounds to test); nothing for `J >= N`.
 /// Column `J + 1`'s entry in row `J` lies above the diagonal and is not written.
 #[inline(always)]
-fn lower_pair<const N: usize, const J: usize>(a: &Square<N>, b: &Square<N>, out: &mut Square<N>) {
+fn lower_pair<const N: usize, const J: usize, const FUSED: bool>(
+    a: &Square<N>,
+    b: &Square<N>,
+    out: &mut Square<N>,
+) {
     if J >= N {
         return;
     }
@@ -226,8 +281,8 @@ fn lower_pair<const N: usize, const J: usize>(a: &Square<N>, b: &Square<N>, out:
             continue;
         };
         for ((x0, x1), y) in lo0.iter_mut().zip(lo1.iter_mut()).zip(rows) {
-            *x0 += y * s0;
-            *x1 += y * s1;
+            *x0 = mul_add::<FUSED>(*x0, *y, s0);
+            *x1 = mul_add::<FUSED>(*x1, *y, s1);
         }
     }
     let o = out.as_mut_slice();

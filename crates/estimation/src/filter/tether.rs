@@ -57,7 +57,8 @@ use super::{pose_residual, Estimate};
 use crate::dynamics::{midpoint, Dynamics, TetherRates, SHORT_STEP};
 use crate::error::{EstimationError, Result};
 use crate::measurement::ValidPose;
-use crate::sparse::{congruence_lower_into, mirror_lower, mirror_upper, Square};
+use crate::simd::Kernel;
+use crate::sparse::{congruence_lower_into, mirror_lower, mirror_upper, mul_add, Square};
 use crate::state::{block, Covariance, ErrorVector, RigidBodyState};
 
 /// Dimension of the constraint's tangent space.
@@ -285,7 +286,27 @@ impl TangentBasis {
     /// Returns whether the pose passed the gate `gate` (`sigma` is changed only then), its
     /// squared distance and the correction `delta`; `None` (and `sigma` unchanged) when an
     /// innovation variance is not positive or the distance is not finite.
+    ///
+    /// Compiled for AVX2 with fused multiply-adds when the CPU has them ([`crate::simd`]).
     pub(super) fn pose_update(
+        &self,
+        sigma: &mut Tangent,
+        r: &[f64; 6],
+        variances: &[f64; 6],
+        gate: f64,
+    ) -> Option<(bool, f64, [f64; NT])> {
+        crate::simd::run(PoseUpdate {
+            basis: self,
+            sigma,
+            r,
+            variances,
+            gate,
+        })
+    }
+
+    /// [`TangentBasis::pose_update`] with plain (`FUSED = false`) or fused multiply-adds.
+    #[inline(always)]
+    fn pose_update_with<const FUSED: bool>(
         &self,
         sigma: &mut Tangent,
         r: &[f64; 6],
@@ -298,9 +319,9 @@ impl TangentBasis {
         let diagonal: [f64; NT] = std::array::from_fn(|i| sigma[(i, i)]);
         let work = &mut sigma.data.0;
         let fused = match self.axis {
-            0 => sequential_pose_update::<0>(&self.eliminated[0], work, r, variances),
-            1 => sequential_pose_update::<1>(&self.eliminated[0], work, r, variances),
-            _ => sequential_pose_update::<2>(&self.eliminated[0], work, r, variances),
+            0 => sequential_pose_update::<0, FUSED>(&self.eliminated[0], work, r, variances),
+            1 => sequential_pose_update::<1, FUSED>(&self.eliminated[0], work, r, variances),
+            _ => sequential_pose_update::<2, FUSED>(&self.eliminated[0], work, r, variances),
         };
         let restore = |sigma: &mut Tangent| {
             mirror_upper(sigma);
@@ -354,7 +375,8 @@ fn eliminated_rows<const K: usize>(c: &ConstraintJacobian) -> Option<[[f64; NT];
 /// row, so it still holds the prior). The eliminated row first, while `work` is still the full symmetric
 /// matrix (its `Sigma m_0` reads whole columns); then the unit rows, whose columns are
 /// read from the lower triangle.
-fn sequential_pose_update<const K: usize>(
+#[inline(always)]
+fn sequential_pose_update<const K: usize, const FUSED: bool>(
     m0: &[f64; NT],
     work: &mut [[f64; NT]; NT],
     r: &[f64; 6],
@@ -366,29 +388,34 @@ fn sequential_pose_update<const K: usize>(
     let mut ph = [0.0; NT];
     for (col, &m) in work.iter().zip(m0) {
         for (acc, x) in ph.iter_mut().zip(col) {
-            *acc += x * m;
+            *acc = mul_add::<FUSED>(*acc, *x, m);
         }
     }
     let scalar = |a: usize, ph: &[f64; NT]| Scalar {
         s: ph_dot(ph, a, K, m0) + variances[a],
         r: r[a],
     };
-    if !scalar(K, &ph).fuse(work, &ph, 0.0, &mut delta, &mut d2) {
+    if !scalar(K, &ph).fuse::<FUSED>(work, &ph, 0.0, &mut delta, &mut d2) {
         return None;
     }
     // The unit rows: measured coordinate a is kept slot a below K, a - 1 above (the
     // attitude, 3..6, at slots 2..5).
     for a in (0..6).filter(|&a| a != K) {
         let slot = if a < K { a } else { a - 1 };
-        let ph: [f64; NT] = std::array::from_fn(|k| {
-            if k >= slot {
-                work[slot][k]
-            } else {
-                work[k][slot]
-            }
-        });
+        // Column `slot` of the symmetric matrix from its lower triangle: row `slot` of the
+        // columns before it, then the column itself from the diagonal on.
+        let mut ph = [0.0; NT];
+        for (x, col) in ph.iter_mut().zip(work.iter()).take(slot) {
+            *x = col.get(slot).copied().unwrap_or(0.0);
+        }
+        if let (Some(dst), Some(src)) = (
+            ph.get_mut(slot..),
+            work.get(slot).and_then(|col| col.get(slot..)),
+        ) {
+            dst.copy_from_slice(src);
+        }
         let hx = delta[slot];
-        if !scalar(a, &ph).fuse(work, &ph, hx, &mut delta, &mut d2) {
+        if !scalar(a, &ph).fuse::<FUSED>(work, &ph, hx, &mut delta, &mut d2) {
             return None;
         }
     }
@@ -406,7 +433,7 @@ impl Scalar {
     /// correction so far is `hx` into the lower triangle of `work`, `delta` and `d2`;
     /// `false` (nothing changed) when the variance is not positive.
     #[inline(always)]
-    fn fuse(
+    fn fuse<const FUSED: bool>(
         &self,
         work: &mut [[f64; NT]; NT],
         ph: &[f64; NT],
@@ -422,13 +449,13 @@ impl Scalar {
         *d2 += e * e * inv;
         let gain = e * inv;
         for (x, p) in delta.iter_mut().zip(ph) {
-            *x += p * gain;
+            *x = mul_add::<FUSED>(*x, *p, gain);
         }
         for (j, w) in work.iter_mut().enumerate() {
             let c = ph[j] * inv;
             if let (Some(lower), Some(p)) = (w.get_mut(j..), ph.get(j..)) {
                 for (x, y) in lower.iter_mut().zip(p) {
-                    *x -= y * c;
+                    *x = mul_add::<FUSED>(*x, -*y, c);
                 }
             }
         }
@@ -841,6 +868,25 @@ impl TetherStep<'_> {
     }
 }
 
+/// [`TangentBasis::pose_update`]'s arguments, as a [`Kernel`].
+struct PoseUpdate<'a> {
+    basis: &'a TangentBasis,
+    sigma: &'a mut Tangent,
+    r: &'a [f64; 6],
+    variances: &'a [f64; 6],
+    gate: f64,
+}
+
+impl Kernel for PoseUpdate<'_> {
+    type Output = Option<(bool, f64, [f64; NT])>;
+
+    #[inline(always)]
+    fn run<const FUSED: bool>(self) -> Self::Output {
+        self.basis
+            .pose_update_with::<FUSED>(self.sigma, self.r, self.variances, self.gate)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -950,6 +996,20 @@ mod tests {
             }
             assert!((got - expected).abs().max() < 1e-9 * sigma.abs().max());
             assert_eq!(got, got.transpose());
+            // The portable instance, called directly, agrees with the dispatched one (fused
+            // on CPUs with AVX2 + FMA) to round-off.
+            let mut portable = sigma;
+            let Some((_, portable_d2, portable_delta)) =
+                basis.pose_update_with::<false>(&mut portable, &r, &variances, 1e9)
+            else {
+                panic!("portable update failed");
+            };
+            assert!((portable_d2 - got_d2).abs() <= 1e-12 * d2);
+            for k in 0..NT {
+                assert!((portable_delta[k] - delta[k]).abs() <= 1e-12 * dx.abs().max());
+            }
+            assert!((portable - got).abs().max() <= 1e-12 * sigma.abs().max());
+            assert_eq!(portable, portable.transpose());
             let mut gated = sigma;
             let Some((accepted, _, _)) = basis.pose_update(&mut gated, &r, &variances, 0.5 * d2)
             else {
