@@ -444,12 +444,21 @@ impl Dynamics {
 
     /// The tether's acceleration rows of `A(s)` (`d acc / dx`, `d alpha / dx`) in the
     /// factored form of [`TetherRates`]; `None` without a tether.
+    #[cfg(test)]
     pub(crate) fn tether_rates_at(&self, s: &RigidBodyState) -> Option<TetherRates> {
         let Environment::Tether(t) = &self.environment else {
             return None;
         };
+        Some(self.tether_rates_on(t, s))
+    }
+
+    /// The tether's acceleration rows of `A(s)` in the factored form of [`TetherRates`] for
+    /// this model's tether `t` (not checked), returned straight into the caller's variable:
+    /// wrapped in an `Option`, the 504-byte result would be copied.
+    #[inline(always)]
+    pub(crate) fn tether_rates_on(&self, t: &Tether, s: &RigidBodyState) -> TetherRates {
         let r = *s.orientation.to_rotation_matrix().matrix();
-        Some(self.tether_rates(t, &r, s))
+        self.tether_rates(t, &r, s)
     }
 
     /// Jacobian of [`Dynamics::project`] at `s` (identity without a tether).

@@ -55,6 +55,7 @@ use nalgebra::SMatrix;
 use super::settings::EkfSettings;
 use super::{pose_residual, Estimate};
 use crate::dynamics::{midpoint, Dynamics, TetherRates, SHORT_STEP};
+use crate::environment::Environment;
 use crate::error::{EstimationError, Result};
 use crate::measurement::ValidPose;
 use crate::simd::Kernel;
@@ -83,8 +84,9 @@ type ConstraintJacobian = SMatrix<f64, 2, 12>;
 /// The tangent space of the constraint at a state, in eliminated coordinates.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct TangentBasis {
+    /// The eliminated axis `k` (the kept coordinates are `KEPT[k]`; not stored, so that
+    /// the basis, which the filter moves a few times per update, stays small).
     axis: usize,
-    kept: [usize; NT],
     /// Row `j` of `T` for the eliminated coordinate `dropped()[j]`.
     eliminated: [[f64; NT]; 2],
 }
@@ -107,16 +109,17 @@ impl TangentBasis {
             2 => eliminated_rows::<2>(c),
             _ => None,
         }?;
-        Some(Self {
-            axis,
-            kept: *KEPT.get(axis)?,
-            eliminated,
-        })
+        Some(Self { axis, eliminated })
     }
 
     /// The eliminated axis.
     pub(super) fn axis(&self) -> usize {
         self.axis
+    }
+
+    /// The kept error coordinates, in the order of the tangent coordinates.
+    fn kept(&self) -> &'static [usize; NT] {
+        KEPT.get(self.axis).unwrap_or(&KEPT[2])
     }
 
     fn dropped(&self) -> [usize; 2] {
@@ -192,7 +195,7 @@ impl TangentBasis {
     /// `T delta`.
     pub(super) fn tangent(&self, delta: &[f64; NT]) -> ErrorVector {
         let mut dx = ErrorVector::zeros();
-        for (&i, d) in self.kept.iter().zip(delta) {
+        for (&i, d) in self.kept().iter().zip(delta) {
             dx[i] = *d;
         }
         for (&i, m) in self.dropped().iter().zip(&self.eliminated) {
@@ -263,7 +266,7 @@ impl TangentBasis {
                 *x -= a * v0 + b * v1;
             }
         }
-        for (i, &ci) in self.kept.iter().enumerate() {
+        for (i, &ci) in self.kept().iter().enumerate() {
             sigma[(i, i)] += q.diagonal[ci];
             if i >= 5 {
                 sigma[(i, i - 5)] += q.coupling[ci];
@@ -404,15 +407,11 @@ fn sequential_pose_update<const K: usize, const FUSED: bool>(
         let slot = if a < K { a } else { a - 1 };
         // Column `slot` of the symmetric matrix from its lower triangle: row `slot` of the
         // columns before it, then the column itself from the diagonal on.
-        let mut ph = [0.0; NT];
+        // (The whole column, then the entries above the diagonal: a variable-length
+        // slice copy would be a `memcpy` call.)
+        let mut ph = work.get(slot).copied().unwrap_or([0.0; NT]);
         for (x, col) in ph.iter_mut().zip(work.iter()).take(slot) {
             *x = col.get(slot).copied().unwrap_or(0.0);
-        }
-        if let (Some(dst), Some(src)) = (
-            ph.get_mut(slot..),
-            work.get(slot).and_then(|col| col.get(slot..)),
-        ) {
-            dst.copy_from_slice(src);
         }
         let hx = delta[slot];
         if !scalar(a, &ph).fuse::<FUSED>(work, &ph, hx, &mut delta, &mut d2) {
@@ -753,15 +752,19 @@ impl TetherStep<'_> {
         t: f64,
         sigma: &mut Tangent,
     ) -> Option<(RigidBodyState, TangentBasis)> {
+        let Environment::Tether(tether) = self.dynamics.environment() else {
+            return None;
+        };
         let dt = t - est.t;
-        let gathered;
+        let (gathered_basis, gathered);
+        // By reference: the basis and the covariance are not copied.
         let (basis, start) = match cached {
-            Some(cached) if cached.state == est.state => (cached.basis, &cached.sigma),
+            Some(cached) if cached.state == est.state => (&cached.basis, &cached.sigma),
             _ => {
                 let c = self.dynamics.constraint_jacobian(&est.state)?;
-                let basis = TangentBasis::new(&c, TangentBasis::axis_of(&c))?;
-                gathered = basis.gather(&est.covariance);
-                (basis, &gathered)
+                gathered_basis = TangentBasis::new(&c, TangentBasis::axis_of(&c))?;
+                gathered = gathered_basis.gather(&est.covariance);
+                (&gathered_basis, &gathered)
             }
         };
         let (n, h) = self.dynamics.steps(dt);
@@ -772,7 +775,7 @@ impl TetherStep<'_> {
             let (state, c_next) = self.dynamics.project_with_constraint(&raw)?;
             let next = TangentBasis::new(&c_next, basis.axis())?;
             let mid = midpoint(&est.state, &raw);
-            let rates = self.dynamics.tether_rates_at(&mid)?;
+            let rates = self.dynamics.tether_rates_on(tether, &mid);
             let rows = basis.rate_rows(&next, &rates);
             let (f_rows, flow) = reduced_step_map(&rows, &mid.angular_velocity.cross_matrix(), h);
             (state, c_next, next, f_rows, flow)
@@ -1035,7 +1038,7 @@ mod tests {
     #[test]
     fn reduced_step_map_equals_central_differences_of_the_step() {
         use crate::body::BodyModel;
-        use crate::environment::{Environment, Tether};
+        use crate::environment::Tether;
         use nalgebra::{UnitQuaternion, Vector3};
         let tether = Tether::new(
             Vector3::new(0.0, 0.0, 4.2),
@@ -1080,7 +1083,7 @@ mod tests {
         let kept_error = |delta: &[f64; NT]| -> [f64; NT] {
             let x = d.project(&d.rk4(&start.retract(&basis.tangent(delta)), h));
             let dx = x.difference(&end);
-            basis.kept.map(|i| dx[i])
+            basis.kept().map(|i| dx[i])
         };
         let mut numeric = Tangent::zeros();
         for j in 0..NT {
