@@ -698,21 +698,61 @@ pub(super) struct ProcessNoise {
 /// The tether filter's covariance as it carries it: on the tangent coordinates of the
 /// constraint at `state` (`P = T Sigma T^T`, [`TangentCovariance::expand`]). After a tether
 /// update this is the filter's covariance; the 12 x 12 one is formed when it is read.
+///
+/// It holds two 10 x 10 buffers: the covariance, and the space the next update writes its
+/// own into (then the roles swap), so that an update neither zeroes a new matrix nor
+/// copies its result into the filter, and a failed update leaves the covariance as it was.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct TangentCovariance {
     /// The state whose tangent space this is.
-    pub state: RigidBodyState,
+    state: RigidBodyState,
     /// The tangent basis there.
-    pub basis: TangentBasis,
-    /// The covariance of the tangent coordinates.
-    pub sigma: Tangent,
+    basis: TangentBasis,
+    /// The covariance of the tangent coordinates is `buffers[current]`; the other buffer
+    /// is scratch space.
+    buffers: [Tangent; 2],
+    current: usize,
 }
 
 impl TangentCovariance {
+    /// The tangent covariance of `est` (on the constraint), gathered from its 12 x 12
+    /// covariance; `None` when no basis can be formed.
+    fn gather(dynamics: &Dynamics, est: &Estimate) -> Option<Self> {
+        let c = dynamics.constraint_jacobian(&est.state)?;
+        let basis = TangentBasis::new(&c, TangentBasis::axis_of(&c))?;
+        Some(Self {
+            state: est.state,
+            basis,
+            buffers: [basis.gather(&est.covariance), Tangent::zeros()],
+            current: 0,
+        })
+    }
+
+    /// The covariance of the tangent coordinates.
+    pub(super) fn sigma(&self) -> &Tangent {
+        self.buffers.get(self.current).unwrap_or(&self.buffers[0])
+    }
+
+    /// The basis and the covariance (read) and the scratch buffer (written), apart.
+    fn split(&mut self) -> (&TangentBasis, &Tangent, &mut Tangent) {
+        let [a, b] = &mut self.buffers;
+        match self.current {
+            0 => (&self.basis, a, b),
+            _ => (&self.basis, b, a),
+        }
+    }
+
+    /// Makes the scratch buffer the covariance, at `state` with `basis`.
+    fn commit(&mut self, state: RigidBodyState, basis: TangentBasis) {
+        self.state = state;
+        self.basis = basis;
+        self.current = 1 - self.current.min(1);
+    }
+
     /// `P = T Sigma T^T`.
     pub(super) fn expand(&self) -> Covariance {
         let mut p = Covariance::zeros();
-        self.basis.expand_into(&self.sigma, &mut p);
+        self.basis.expand_into(self.sigma(), &mut p);
         p
     }
 }
@@ -740,15 +780,16 @@ impl TetherStep<'_> {
         }
     }
 
-    /// The prediction on the tangent space: the state at `t` and the basis there, with the
-    /// covariance of its tangent coordinates written into `sigma` (an out-parameter: the
-    /// matrices are not moved through return values). The start's tangent covariance is
-    /// `cached` when that is at `est.state`, otherwise gathered from `est.covariance`.
-    /// `None` without a tether or when a basis cannot be formed.
+    /// The prediction on the tangent space from `est`'s time and state, with basis `basis`
+    /// and tangent covariance `start` there: the state at `t` and the basis there, with
+    /// the covariance of its tangent coordinates written into `sigma` (an out-parameter:
+    /// the matrices are not moved through return values). `None` without a tether or when
+    /// a basis cannot be formed.
     fn predict(
         &self,
         est: &Estimate,
-        cached: Option<&TangentCovariance>,
+        basis: &TangentBasis,
+        start: &Tangent,
         t: f64,
         sigma: &mut Tangent,
     ) -> Option<(RigidBodyState, TangentBasis)> {
@@ -756,17 +797,6 @@ impl TetherStep<'_> {
             return None;
         };
         let dt = t - est.t;
-        let (gathered_basis, gathered);
-        // By reference: the basis and the covariance are not copied.
-        let (basis, start) = match cached {
-            Some(cached) if cached.state == est.state => (&cached.basis, &cached.sigma),
-            _ => {
-                let c = self.dynamics.constraint_jacobian(&est.state)?;
-                gathered_basis = TangentBasis::new(&c, TangentBasis::axis_of(&c))?;
-                gathered = gathered_basis.gather(&est.covariance);
-                (&gathered_basis, &gathered)
-            }
-        };
         let (n, h) = self.dynamics.steps(dt);
         let (state, c_next, next, f_rows, flow) = if n == 1 && h <= SHORT_STEP {
             // One step: the reduced rate matrix at the midpoint, F_r = exp(h A_r) to
@@ -802,8 +832,16 @@ impl TetherStep<'_> {
         cached: Option<&TangentCovariance>,
         t: f64,
     ) -> Option<Estimate> {
+        let gathered;
+        let start = match cached {
+            Some(cached) if cached.state == est.state => cached,
+            _ => {
+                gathered = TangentCovariance::gather(self.dynamics, est)?;
+                &gathered
+            }
+        };
         let mut sigma = Tangent::zeros();
-        let (state, basis) = self.predict(est, cached, t, &mut sigma)?;
+        let (state, basis) = self.predict(est, &start.basis, start.sigma(), t, &mut sigma)?;
         let mut out = Estimate {
             t,
             state,
@@ -831,25 +869,39 @@ impl TetherStep<'_> {
         cache: &mut Option<TangentCovariance>,
         pose: &ValidPose,
     ) -> Result<(bool, f64)> {
-        let failure = |step: &str| EstimationError::NumericalFailure {
-            step: step.to_owned(),
-        };
-        let mut sigma = Tangent::zeros();
+        match cache {
+            Some(cached) if cached.state == est.state => self.update_in_place(est, cached, pose),
+            _ => {
+                let mut fresh = TangentCovariance::gather(self.dynamics, est)
+                    .ok_or_else(|| failure("tether tangent space"))?;
+                let outcome = self.update_in_place(est, &mut fresh, pose)?;
+                *cache = Some(fresh);
+                Ok(outcome)
+            }
+        }
+    }
+
+    /// [`TetherStep::update`] from the tangent covariance `tc` at `est.state`: the new
+    /// covariance is written into `tc`'s scratch buffer, which becomes the covariance when
+    /// the update succeeds (`tc` is unchanged otherwise).
+    fn update_in_place(
+        &self,
+        est: &mut Estimate,
+        tc: &mut TangentCovariance,
+        pose: &ValidPose,
+    ) -> Result<(bool, f64)> {
+        let (basis, start, sigma) = tc.split();
         let (predicted, basis) = self
-            .predict(est, cache.as_ref(), pose.t, &mut sigma)
+            .predict(est, basis, start, pose.t, sigma)
             .ok_or_else(|| failure("tether tangent space"))?;
         let (r, variances) = pose_residual(self.settings, &predicted, pose);
         let (accepted, d2, delta) = basis
-            .pose_update(&mut sigma, &r, &variances, self.settings.gate_threshold)
+            .pose_update(sigma, &r, &variances, self.settings.gate_threshold)
             .ok_or_else(|| failure("innovation variance"))?;
         if !accepted {
             est.t = pose.t;
             est.state = predicted;
-            *cache = Some(TangentCovariance {
-                state: predicted,
-                basis,
-                sigma,
-            });
+            tc.commit(predicted, basis);
             return Ok((false, d2));
         }
         let corrected = predicted.retract(&basis.tangent(&delta));
@@ -862,12 +914,15 @@ impl TetherStep<'_> {
         }
         est.t = pose.t;
         est.state = state;
-        *cache = Some(TangentCovariance {
-            state,
-            basis: next,
-            sigma,
-        });
+        tc.commit(state, next);
         Ok((true, d2))
+    }
+}
+
+/// A numerical failure of the tether step `step`.
+fn failure(step: &str) -> EstimationError {
+    EstimationError::NumericalFailure {
+        step: step.to_owned(),
     }
 }
 
