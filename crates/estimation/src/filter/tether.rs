@@ -103,13 +103,24 @@ impl TangentBasis {
     /// The basis eliminating `dp_axis` and `dv_axis`; `None` when they cannot be solved
     /// for (never for a finite state on a tether of positive length).
     pub(super) fn new(c: &ConstraintJacobian, axis: usize) -> Option<Self> {
-        let eliminated = match axis {
-            0 => eliminated_rows::<0>(c),
-            1 => eliminated_rows::<1>(c),
-            2 => eliminated_rows::<2>(c),
+        let mut basis = Self {
+            axis,
+            eliminated: [[0.0; NT]; 2],
+        };
+        basis.set(c, axis)?;
+        Some(basis)
+    }
+
+    /// Makes this the basis of [`TangentBasis::new`] in place (no 168-byte move);
+    /// `None` when that is `None` (this basis is then not valid).
+    pub(super) fn set(&mut self, c: &ConstraintJacobian, axis: usize) -> Option<()> {
+        self.axis = axis;
+        match axis {
+            0 => eliminated_rows::<0>(c, &mut self.eliminated),
+            1 => eliminated_rows::<1>(c, &mut self.eliminated),
+            2 => eliminated_rows::<2>(c, &mut self.eliminated),
             _ => None,
-        }?;
-        Some(Self { axis, eliminated })
+        }
     }
 
     /// The eliminated axis.
@@ -345,10 +356,13 @@ impl TangentBasis {
     }
 }
 
-/// The eliminated rows of [`TangentBasis`] for the axis `K`: `-C_d^-1 C_kept` with `C_d`
-/// the 2 x 2 block of `c` on `(dp_K, dv_K)`; `None` when `C_d` is (nearly) singular or an
-/// entry is not finite. `c` is read from its column-major storage at fixed offsets.
-fn eliminated_rows<const K: usize>(c: &ConstraintJacobian) -> Option<[[f64; NT]; 2]> {
+/// The eliminated rows of [`TangentBasis`] for the axis `K`, written into `rows`:
+/// `-C_d^-1 C_kept` with `C_d` the 2 x 2 block of `c` on `(dp_K, dv_K)`; `None` (and `rows`
+/// partly written) when `C_d` is (nearly) singular or an entry is not finite. `c` is read from its column-major storage at fixed offsets.
+fn eliminated_rows<const K: usize>(
+    c: &ConstraintJacobian,
+    rows: &mut [[f64; NT]; 2],
+) -> Option<()> {
     let kept = KEPT.get(K).copied().unwrap_or(KEPT[2]);
     let c: &[f64; 24] = c.as_slice().try_into().ok()?;
     let (dp, dv) = (2 * (block::POSITION + K), 2 * (block::LINEAR_VELOCITY + K));
@@ -359,7 +373,6 @@ fn eliminated_rows<const K: usize>(c: &ConstraintJacobian) -> Option<[[f64; NT];
         return None;
     }
     let inv = 1.0 / det;
-    let mut rows = [[0.0; NT]; 2];
     let mut sum = 0.0;
     for (col, &i) in kept.iter().enumerate() {
         let (u0, u1) = (c[2 * i], c[2 * i + 1]);
@@ -369,7 +382,7 @@ fn eliminated_rows<const K: usize>(c: &ConstraintJacobian) -> Option<[[f64; NT];
         sum += m0 + m1;
     }
     // A NaN or infinity in any entry makes the sum non-finite.
-    sum.is_finite().then_some(rows)
+    sum.is_finite().then_some(())
 }
 
 /// [`TangentBasis::pose_update`] for the eliminated axis `K` on the columns `work` of the
@@ -699,19 +712,25 @@ pub(super) struct ProcessNoise {
 /// constraint at `state` (`P = T Sigma T^T`, [`TangentCovariance::expand`]). After a tether
 /// update this is the filter's covariance; the 12 x 12 one is formed when it is read.
 ///
-/// It holds two 10 x 10 buffers: the covariance, and the space the next update writes its
-/// own into (then the roles swap), so that an update neither zeroes a new matrix nor
-/// copies its result into the filter, and a failed update leaves the covariance as it was.
+/// It holds two slots of a basis and a 10 x 10 covariance: the current one, and the one the
+/// next update writes its own into (then the roles swap), so that an update neither zeroes
+/// a new matrix nor copies its result into the filter, and a failed update leaves the
+/// covariance as it was.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct TangentCovariance {
     /// The state whose tangent space this is.
     state: RigidBodyState,
-    /// The tangent basis there.
-    basis: TangentBasis,
-    /// The covariance of the tangent coordinates is `buffers[current]`; the other buffer
-    /// is scratch space.
-    buffers: [Tangent; 2],
+    /// `slots[current]` holds the basis at `state` and the covariance; the other is
+    /// scratch space.
+    slots: [TangentSlot; 2],
     current: usize,
+}
+
+/// A tangent basis and a covariance on it.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct TangentSlot {
+    basis: TangentBasis,
+    sigma: Tangent,
 }
 
 impl TangentCovariance {
@@ -720,39 +739,42 @@ impl TangentCovariance {
     fn gather(dynamics: &Dynamics, est: &Estimate) -> Option<Self> {
         let c = dynamics.constraint_jacobian(&est.state)?;
         let basis = TangentBasis::new(&c, TangentBasis::axis_of(&c))?;
+        let slot = TangentSlot {
+            basis,
+            sigma: basis.gather(&est.covariance),
+        };
         Some(Self {
             state: est.state,
-            basis,
-            buffers: [basis.gather(&est.covariance), Tangent::zeros()],
+            slots: [slot; 2],
             current: 0,
         })
     }
 
-    /// The covariance of the tangent coordinates.
-    pub(super) fn sigma(&self) -> &Tangent {
-        self.buffers.get(self.current).unwrap_or(&self.buffers[0])
+    /// The current slot.
+    fn slot(&self) -> &TangentSlot {
+        self.slots.get(self.current).unwrap_or(&self.slots[0])
     }
 
-    /// The basis and the covariance (read) and the scratch buffer (written), apart.
-    fn split(&mut self) -> (&TangentBasis, &Tangent, &mut Tangent) {
-        let [a, b] = &mut self.buffers;
+    /// The current slot (read) and the scratch slot (written), apart.
+    fn split(&mut self) -> (&TangentSlot, &mut TangentSlot) {
+        let [a, b] = &mut self.slots;
         match self.current {
-            0 => (&self.basis, a, b),
-            _ => (&self.basis, b, a),
+            0 => (a, b),
+            _ => (b, a),
         }
     }
 
-    /// Makes the scratch buffer the covariance, at `state` with `basis`.
-    fn commit(&mut self, state: RigidBodyState, basis: TangentBasis) {
+    /// Makes the scratch slot the current one, at `state`.
+    fn commit(&mut self, state: RigidBodyState) {
         self.state = state;
-        self.basis = basis;
         self.current = 1 - self.current.min(1);
     }
 
     /// `P = T Sigma T^T`.
     pub(super) fn expand(&self) -> Covariance {
+        let slot = self.slot();
         let mut p = Covariance::zeros();
-        self.basis.expand_into(self.sigma(), &mut p);
+        slot.basis.expand_into(&slot.sigma, &mut p);
         p
     }
 }
@@ -780,47 +802,51 @@ impl TetherStep<'_> {
         }
     }
 
-    /// The prediction on the tangent space from `est`'s time and state, with basis `basis`
-    /// and tangent covariance `start` there: the state at `t` and the basis there, with
-    /// the covariance of its tangent coordinates written into `sigma` (an out-parameter:
-    /// the matrices are not moved through return values). `None` without a tether or when
+    /// The prediction on the tangent space from `est`'s time and state, with the basis and
+    /// tangent covariance `start` there: the state at `t`, with the basis there and the
+    /// covariance of its tangent coordinates written into `out` (an out-parameter: the
+    /// matrices are not moved through return values). `None` without a tether or when
     /// a basis cannot be formed.
     fn predict(
         &self,
         est: &Estimate,
-        basis: &TangentBasis,
-        start: &Tangent,
+        start: &TangentSlot,
         t: f64,
-        sigma: &mut Tangent,
-    ) -> Option<(RigidBodyState, TangentBasis)> {
+        out: &mut TangentSlot,
+    ) -> Option<RigidBodyState> {
+        let TangentSlot { basis: next, sigma } = out;
+        let TangentSlot {
+            basis,
+            sigma: start,
+        } = start;
         let Environment::Tether(tether) = self.dynamics.environment() else {
             return None;
         };
         let dt = t - est.t;
         let (n, h) = self.dynamics.steps(dt);
-        let (state, c_next, next, f_rows, flow) = if n == 1 && h <= SHORT_STEP {
+        let (state, c_next, f_rows, flow) = if n == 1 && h <= SHORT_STEP {
             // One step: the reduced rate matrix at the midpoint, F_r = exp(h A_r) to
             // second order on the tangent coordinates.
             let raw = self.dynamics.rk4(&est.state, h);
             let (state, c_next) = self.dynamics.project_with_constraint(&raw)?;
-            let next = TangentBasis::new(&c_next, basis.axis())?;
+            next.set(&c_next, basis.axis())?;
             let mid = midpoint(&est.state, &raw);
             let rates = self.dynamics.tether_rates_on(tether, &mid);
-            let rows = basis.rate_rows(&next, &rates);
+            let rows = basis.rate_rows(next, &rates);
             let (f_rows, flow) = reduced_step_map(&rows, &mid.angular_velocity.cross_matrix(), h);
-            (state, c_next, next, f_rows, flow)
+            (state, c_next, f_rows, flow)
         } else {
             let (state, f) = self.dynamics.flow_with_jacobian(&est.state, dt);
             let c_next = self.dynamics.constraint_jacobian(&state)?;
-            let next = TangentBasis::new(&c_next, basis.axis())?;
+            next.set(&c_next, basis.axis())?;
             let flow = basis.reduce(&f);
             let f_rows = std::array::from_fn(|i| std::array::from_fn(|j| flow[(i, j)]));
-            (state, c_next, next, f_rows, flow)
+            (state, c_next, f_rows, flow)
         };
         // The lower triangle; the noise below completes and mirrors it.
         congruence_lower_into(&f_rows, &flow, start, sigma);
         next.add_conditioned_noise(sigma, &self.process_noise(dt), &c_next)?;
-        Some((state, next))
+        Some(state)
     }
 
     /// The tether's propagation on the tangent space (see the module documentation);
@@ -840,14 +866,14 @@ impl TetherStep<'_> {
                 &gathered
             }
         };
-        let mut sigma = Tangent::zeros();
-        let (state, basis) = self.predict(est, &start.basis, start.sigma(), t, &mut sigma)?;
+        let mut slot = *start.slot();
+        let state = self.predict(est, start.slot(), t, &mut slot)?;
         let mut out = Estimate {
             t,
             state,
             covariance: Covariance::zeros(),
         };
-        basis.expand_into(&sigma, &mut out.covariance);
+        slot.basis.expand_into(&slot.sigma, &mut out.covariance);
         Some(out)
     }
 
@@ -890,31 +916,41 @@ impl TetherStep<'_> {
         tc: &mut TangentCovariance,
         pose: &ValidPose,
     ) -> Result<(bool, f64)> {
-        let (basis, start, sigma) = tc.split();
-        let (predicted, basis) = self
-            .predict(est, basis, start, pose.t, sigma)
+        let (start, slot) = tc.split();
+        let predicted = self
+            .predict(est, start, pose.t, slot)
             .ok_or_else(|| failure("tether tangent space"))?;
         let (r, variances) = pose_residual(self.settings, &predicted, pose);
-        let (accepted, d2, delta) = basis
-            .pose_update(sigma, &r, &variances, self.settings.gate_threshold)
+        let (accepted, d2, delta) = slot
+            .basis
+            .pose_update(
+                &mut slot.sigma,
+                &r,
+                &variances,
+                self.settings.gate_threshold,
+            )
             .ok_or_else(|| failure("innovation variance"))?;
         if !accepted {
             est.t = pose.t;
             est.state = predicted;
-            tc.commit(predicted, basis);
+            tc.commit(predicted);
             return Ok((false, d2));
         }
-        let corrected = predicted.retract(&basis.tangent(&delta));
-        let next = self.dynamics.project_with_constraint(&corrected);
-        let (state, next) = next
-            .and_then(|(state, c)| Some((state, TangentBasis::new(&c, basis.axis())?)))
+        let corrected = predicted.retract(&slot.basis.tangent(&delta));
+        // The basis at the projected state, in place of the predicted one (no longer
+        // needed); the slot only becomes the covariance on success.
+        let axis = slot.basis.axis();
+        let state = self
+            .dynamics
+            .project_with_constraint(&corrected)
+            .and_then(|(state, c)| slot.basis.set(&c, axis).map(|()| state))
             .ok_or_else(|| failure("tether tangent space"))?;
         if !state.is_finite() {
             return Err(failure("state update"));
         }
         est.t = pose.t;
         est.state = state;
-        tc.commit(state, next);
+        tc.commit(state);
         Ok((true, d2))
     }
 }
