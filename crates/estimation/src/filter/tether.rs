@@ -940,11 +940,13 @@ impl TetherStep<'_> {
         // The basis at the projected state, in place of the predicted one (no longer
         // needed); the slot only becomes the covariance on success.
         let axis = slot.basis.axis();
-        let state = self
-            .dynamics
-            .project_with_constraint(&corrected)
-            .and_then(|(state, c)| slot.basis.set(&c, axis).map(|()| state))
-            .ok_or_else(|| failure("tether tangent space"))?;
+        // (The pair by reference: moving the constraint Jacobian out would copy it.)
+        let projected = self.dynamics.project_with_constraint(&corrected);
+        let state = match &projected {
+            Some(pair) => slot.basis.set(&pair.1, axis).map(|()| pair.0),
+            None => None,
+        }
+        .ok_or_else(|| failure("tether tangent space"))?;
         if !state.is_finite() {
             return Err(failure("state update"));
         }
