@@ -157,7 +157,7 @@ pub(crate) fn congruence_dense_into<const N: usize>(
 ///
 /// `h = p f^T` (= `(f p)^T`) by column updates: column j of h is the sum of the columns of
 /// p weighted by row j of f. Then `f h` on the lower triangle, two columns at a time
-/// ([`lower_pair`]). On x86-64 CPUs with AVX2 and FMA (detected at run time) the same
+/// ([`lower_pair`], which forms the two columns of `h` it needs). On x86-64 CPUs with AVX2 and FMA (detected at run time) the same
 /// loops run compiled for them, with fused multiply-adds ([`crate::simd`]); the result
 /// differs from the portable SSE2 one by round-off only.
 pub(crate) fn congruence_lower_into<const N: usize>(
@@ -195,25 +195,34 @@ pub(crate) fn congruence_lower_with<const N: usize, const FUSED: bool>(
     p: &Square<N>,
     out: &mut Square<N>,
 ) {
-    let mut h = Square::<N>::zeros();
-    for (h_col, f_row) in h.as_mut_slice().chunks_exact_mut(N).zip(f_rows) {
-        let mut acc = [0.0; N];
+    lower_pair::<N, 0, FUSED>(f_rows, f, p, out);
+    lower_pair::<N, 2, FUSED>(f_rows, f, p, out);
+    lower_pair::<N, 4, FUSED>(f_rows, f, p, out);
+    lower_pair::<N, 6, FUSED>(f_rows, f, p, out);
+    lower_pair::<N, 8, FUSED>(f_rows, f, p, out);
+    lower_pair::<N, 10, FUSED>(f_rows, f, p, out);
+    for j in 12..N {
+        let h_j = h_column::<N, FUSED>(p, f_rows.get(j));
+        for i in j..N {
+            out[(i, j)] = (0..N).fold(0.0, |acc, k| mul_add::<FUSED>(acc, f[(i, k)], h_j[k]));
+        }
+    }
+}
+
+/// Column `j` of `h = p f^T` given row `j` of `f` (zeros for `None`): the sum of the
+/// columns of `p` weighted by it.
+#[inline(always)]
+fn h_column<const N: usize, const FUSED: bool>(
+    p: &Square<N>,
+    f_row: Option<&[f64; N]>,
+) -> [f64; N] {
+    let mut acc = [0.0; N];
+    if let Some(f_row) = f_row {
         for (p_col, &s) in p.as_slice().chunks_exact(N).zip(f_row) {
             axpy_with::<N, FUSED>(&mut acc, p_col, s);
         }
-        h_col.copy_from_slice(&acc);
     }
-    lower_pair::<N, 0, FUSED>(f, &h, out);
-    lower_pair::<N, 2, FUSED>(f, &h, out);
-    lower_pair::<N, 4, FUSED>(f, &h, out);
-    lower_pair::<N, 6, FUSED>(f, &h, out);
-    lower_pair::<N, 8, FUSED>(f, &h, out);
-    lower_pair::<N, 10, FUSED>(f, &h, out);
-    for j in 12..N {
-        for i in j..N {
-            out[(i, j)] = (0..N).fold(0.0, |acc, k| mul_add::<FUSED>(acc, f[(i, k)], h[(k, j)]));
-        }
-    }
+    acc
 }
 
 /// `acc + a b`: fused (one rounding) when `FUSED`, which only code compiled with the FMA
@@ -254,27 +263,28 @@ pub(crate) fn mirror_upper<const N: usize>(a: &mut Square<N>) {
     }
 }
 
-/// Columns `J` and `J + 1` of `a b` from row `J` on, as column updates
-/// `acc += a[:, k] b[k, j]` over the rows `J..N` only. `J` is a constant so that the row
+/// Columns `J` and `J + 1` of `a h` (`h = p f^T`, its two columns formed here from rows
+/// `J`, `J + 1` of `f`: no `N x N` matrix `h` is stored) from row `J` on, as column updates
+/// `acc += a[:, k] h[k, j]` over the rows `J..N` only. `J` is a constant so that the row
 /// range is fixed at compile time (vectorised, no bounds to test); nothing for `J >= N`.
 /// Column `J + 1`'s entry in row `J` lies above the diagonal and is not written.
 #[inline(always)]
 fn lower_pair<const N: usize, const J: usize, const FUSED: bool>(
+    f_rows: &[[f64; N]; N],
     a: &Square<N>,
-    b: &Square<N>,
+    p: &Square<N>,
     out: &mut Square<N>,
 ) {
     if J >= N {
         return;
     }
-    let b_slice = b.as_slice();
     let (b0, b1) = (
-        b_slice.get(N * J..N * J + N).unwrap_or(&[]),
-        b_slice.get(N * (J + 1)..N * (J + 1) + N).unwrap_or(&[]),
+        h_column::<N, FUSED>(p, f_rows.get(J)),
+        h_column::<N, FUSED>(p, f_rows.get(J + 1)),
     );
     let mut acc0 = [0.0; N];
     let mut acc1 = [0.0; N];
-    for ((a_col, &s0), &s1) in a.as_slice().chunks_exact(N).zip(b0).zip(b1) {
+    for ((a_col, &s0), &s1) in a.as_slice().chunks_exact(N).zip(&b0).zip(&b1) {
         let (Some(lo0), Some(lo1), Some(rows)) =
             (acc0.get_mut(J..), acc1.get_mut(J..), a_col.get(J..))
         else {
