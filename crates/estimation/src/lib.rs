@@ -30,6 +30,10 @@
 //!   prediction and quaternion sign flips ignored.
 //! * [`Predictor`]: the future trajectory at requested knot times (fixed-step RK4 with
 //!   quaternion renormalisation; the tether constraint restored by projection each step).
+//! * Speed: on x86-64 CPUs with AVX2 and FMA (detected at run time) the filter's dense
+//!   covariance kernels (the tether's 10 x 10 congruence and its pose update) run compiled
+//!   for them with fused multiply-adds; elsewhere the portable SSE2 code runs, and the two
+//!   agree to round-off (about 1e-15 relative).
 //! * [`dataset`]: readers for the shared CSV trajectory format.
 //! * [`evaluation`]: scoring a run against ground truth, and the Cramer-Rao bound of a
 //!   ballistic fit ([`evaluation::BallisticBound`]) that limits the free-flight accuracy.
