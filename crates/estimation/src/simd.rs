@@ -21,8 +21,9 @@ pub(crate) trait Kernel {
     type Output;
 
     /// Runs with plain (`FUSED = false`) or fused multiply-adds. Implementations are
-    /// `#[inline(always)]`, so that the fused instance is compiled with the AVX2 and FMA
-    /// instructions of [`run`]'s caller.
+    /// `#[inline(always)]` (and so are the loops they call), so that the fused instance is
+    /// compiled inside the `target_feature` function: out of line, its `f64::mul_add`
+    /// would still be correct but a library call.
     fn run<const FUSED: bool>(self) -> Self::Output;
 }
 
@@ -48,8 +49,8 @@ pub(crate) fn fused_available() -> bool {
     std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
 }
 
-/// Never on other architectures.
-#[cfg(not(target_arch = "x86_64"))]
+/// Never on other architectures (only the tests ask there: [`run`] does not).
+#[cfg(all(test, not(target_arch = "x86_64")))]
 #[inline(always)]
 pub(crate) fn fused_available() -> bool {
     false
