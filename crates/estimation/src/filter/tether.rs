@@ -55,9 +55,11 @@ use nalgebra::SMatrix;
 use super::settings::EkfSettings;
 use super::{pose_residual, Estimate};
 use crate::dynamics::{midpoint, Dynamics, TetherRates, SHORT_STEP};
+use crate::environment::Environment;
 use crate::error::{EstimationError, Result};
 use crate::measurement::ValidPose;
-use crate::sparse::{congruence_lower_into, mirror_lower, mirror_upper, Square};
+use crate::simd::Kernel;
+use crate::sparse::{congruence_lower_into, mirror_lower, mirror_upper, mul_add, Square};
 use crate::state::{block, Covariance, ErrorVector, RigidBodyState};
 
 /// Dimension of the constraint's tangent space.
@@ -82,8 +84,9 @@ type ConstraintJacobian = SMatrix<f64, 2, 12>;
 /// The tangent space of the constraint at a state, in eliminated coordinates.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct TangentBasis {
+    /// The eliminated axis `k` (the kept coordinates are `KEPT[k]`; not stored, so that
+    /// the basis, which the filter moves a few times per update, stays small).
     axis: usize,
-    kept: [usize; NT],
     /// Row `j` of `T` for the eliminated coordinate `dropped()[j]`.
     eliminated: [[f64; NT]; 2],
 }
@@ -100,22 +103,34 @@ impl TangentBasis {
     /// The basis eliminating `dp_axis` and `dv_axis`; `None` when they cannot be solved
     /// for (never for a finite state on a tether of positive length).
     pub(super) fn new(c: &ConstraintJacobian, axis: usize) -> Option<Self> {
-        let eliminated = match axis {
-            0 => eliminated_rows::<0>(c),
-            1 => eliminated_rows::<1>(c),
-            2 => eliminated_rows::<2>(c),
-            _ => None,
-        }?;
-        Some(Self {
+        let mut basis = Self {
             axis,
-            kept: *KEPT.get(axis)?,
-            eliminated,
-        })
+            eliminated: [[0.0; NT]; 2],
+        };
+        basis.set(c, axis)?;
+        Some(basis)
+    }
+
+    /// Makes this the basis of [`TangentBasis::new`] in place (no 168-byte move);
+    /// `None` when that is `None` (this basis is then not valid).
+    pub(super) fn set(&mut self, c: &ConstraintJacobian, axis: usize) -> Option<()> {
+        self.axis = axis;
+        match axis {
+            0 => eliminated_rows::<0>(c, &mut self.eliminated),
+            1 => eliminated_rows::<1>(c, &mut self.eliminated),
+            2 => eliminated_rows::<2>(c, &mut self.eliminated),
+            _ => None,
+        }
     }
 
     /// The eliminated axis.
     pub(super) fn axis(&self) -> usize {
         self.axis
+    }
+
+    /// The kept error coordinates, in the order of the tangent coordinates.
+    fn kept(&self) -> &'static [usize; NT] {
+        KEPT.get(self.axis).unwrap_or(&KEPT[2])
     }
 
     fn dropped(&self) -> [usize; 2] {
@@ -191,7 +206,7 @@ impl TangentBasis {
     /// `T delta`.
     pub(super) fn tangent(&self, delta: &[f64; NT]) -> ErrorVector {
         let mut dx = ErrorVector::zeros();
-        for (&i, d) in self.kept.iter().zip(delta) {
+        for (&i, d) in self.kept().iter().zip(delta) {
             dx[i] = *d;
         }
         for (&i, m) in self.dropped().iter().zip(&self.eliminated) {
@@ -262,7 +277,7 @@ impl TangentBasis {
                 *x -= a * v0 + b * v1;
             }
         }
-        for (i, &ci) in self.kept.iter().enumerate() {
+        for (i, &ci) in self.kept().iter().enumerate() {
             sigma[(i, i)] += q.diagonal[ci];
             if i >= 5 {
                 sigma[(i, i - 5)] += q.coupling[ci];
@@ -285,7 +300,27 @@ impl TangentBasis {
     /// Returns whether the pose passed the gate `gate` (`sigma` is changed only then), its
     /// squared distance and the correction `delta`; `None` (and `sigma` unchanged) when an
     /// innovation variance is not positive or the distance is not finite.
+    ///
+    /// Compiled for AVX2 with fused multiply-adds when the CPU has them ([`crate::simd`]).
     pub(super) fn pose_update(
+        &self,
+        sigma: &mut Tangent,
+        r: &[f64; 6],
+        variances: &[f64; 6],
+        gate: f64,
+    ) -> Option<(bool, f64, [f64; NT])> {
+        crate::simd::run(PoseUpdate {
+            basis: self,
+            sigma,
+            r,
+            variances,
+            gate,
+        })
+    }
+
+    /// [`TangentBasis::pose_update`] with plain (`FUSED = false`) or fused multiply-adds.
+    #[inline(always)]
+    fn pose_update_with<const FUSED: bool>(
         &self,
         sigma: &mut Tangent,
         r: &[f64; 6],
@@ -298,9 +333,9 @@ impl TangentBasis {
         let diagonal: [f64; NT] = std::array::from_fn(|i| sigma[(i, i)]);
         let work = &mut sigma.data.0;
         let fused = match self.axis {
-            0 => sequential_pose_update::<0>(&self.eliminated[0], work, r, variances),
-            1 => sequential_pose_update::<1>(&self.eliminated[0], work, r, variances),
-            _ => sequential_pose_update::<2>(&self.eliminated[0], work, r, variances),
+            0 => sequential_pose_update::<0, FUSED>(&self.eliminated[0], work, r, variances),
+            1 => sequential_pose_update::<1, FUSED>(&self.eliminated[0], work, r, variances),
+            _ => sequential_pose_update::<2, FUSED>(&self.eliminated[0], work, r, variances),
         };
         let restore = |sigma: &mut Tangent| {
             mirror_upper(sigma);
@@ -321,10 +356,13 @@ impl TangentBasis {
     }
 }
 
-/// The eliminated rows of [`TangentBasis`] for the axis `K`: `-C_d^-1 C_kept` with `C_d`
-/// the 2 x 2 block of `c` on `(dp_K, dv_K)`; `None` when `C_d` is (nearly) singular or an
-/// entry is not finite. `c` is read from its column-major storage at fixed offsets.
-fn eliminated_rows<const K: usize>(c: &ConstraintJacobian) -> Option<[[f64; NT]; 2]> {
+/// The eliminated rows of [`TangentBasis`] for the axis `K`, written into `rows`:
+/// `-C_d^-1 C_kept` with `C_d` the 2 x 2 block of `c` on `(dp_K, dv_K)`; `None` (and `rows`
+/// partly written) when `C_d` is (nearly) singular or an entry is not finite. `c` is read from its column-major storage at fixed offsets.
+fn eliminated_rows<const K: usize>(
+    c: &ConstraintJacobian,
+    rows: &mut [[f64; NT]; 2],
+) -> Option<()> {
     let kept = KEPT.get(K).copied().unwrap_or(KEPT[2]);
     let c: &[f64; 24] = c.as_slice().try_into().ok()?;
     let (dp, dv) = (2 * (block::POSITION + K), 2 * (block::LINEAR_VELOCITY + K));
@@ -335,7 +373,6 @@ fn eliminated_rows<const K: usize>(c: &ConstraintJacobian) -> Option<[[f64; NT];
         return None;
     }
     let inv = 1.0 / det;
-    let mut rows = [[0.0; NT]; 2];
     let mut sum = 0.0;
     for (col, &i) in kept.iter().enumerate() {
         let (u0, u1) = (c[2 * i], c[2 * i + 1]);
@@ -345,7 +382,7 @@ fn eliminated_rows<const K: usize>(c: &ConstraintJacobian) -> Option<[[f64; NT];
         sum += m0 + m1;
     }
     // A NaN or infinity in any entry makes the sum non-finite.
-    sum.is_finite().then_some(rows)
+    sum.is_finite().then_some(())
 }
 
 /// [`TangentBasis::pose_update`] for the eliminated axis `K` on the columns `work` of the
@@ -354,7 +391,8 @@ fn eliminated_rows<const K: usize>(c: &ConstraintJacobian) -> Option<[[f64; NT];
 /// row, so it still holds the prior). The eliminated row first, while `work` is still the full symmetric
 /// matrix (its `Sigma m_0` reads whole columns); then the unit rows, whose columns are
 /// read from the lower triangle.
-fn sequential_pose_update<const K: usize>(
+#[inline(always)]
+fn sequential_pose_update<const K: usize, const FUSED: bool>(
     m0: &[f64; NT],
     work: &mut [[f64; NT]; NT],
     r: &[f64; 6],
@@ -366,29 +404,30 @@ fn sequential_pose_update<const K: usize>(
     let mut ph = [0.0; NT];
     for (col, &m) in work.iter().zip(m0) {
         for (acc, x) in ph.iter_mut().zip(col) {
-            *acc += x * m;
+            *acc = mul_add::<FUSED>(*acc, *x, m);
         }
     }
     let scalar = |a: usize, ph: &[f64; NT]| Scalar {
         s: ph_dot(ph, a, K, m0) + variances[a],
         r: r[a],
     };
-    if !scalar(K, &ph).fuse(work, &ph, 0.0, &mut delta, &mut d2) {
+    if !scalar(K, &ph).fuse::<FUSED>(work, &ph, 0.0, &mut delta, &mut d2) {
         return None;
     }
     // The unit rows: measured coordinate a is kept slot a below K, a - 1 above (the
     // attitude, 3..6, at slots 2..5).
     for a in (0..6).filter(|&a| a != K) {
         let slot = if a < K { a } else { a - 1 };
-        let ph: [f64; NT] = std::array::from_fn(|k| {
-            if k >= slot {
-                work[slot][k]
-            } else {
-                work[k][slot]
-            }
-        });
+        // Column `slot` of the symmetric matrix from its lower triangle: row `slot` of the
+        // columns before it, then the column itself from the diagonal on.
+        // (The whole column, then the entries above the diagonal: a variable-length
+        // slice copy would be a `memcpy` call.)
+        let mut ph = work.get(slot).copied().unwrap_or([0.0; NT]);
+        for (x, col) in ph.iter_mut().zip(work.iter()).take(slot) {
+            *x = col.get(slot).copied().unwrap_or(0.0);
+        }
         let hx = delta[slot];
-        if !scalar(a, &ph).fuse(work, &ph, hx, &mut delta, &mut d2) {
+        if !scalar(a, &ph).fuse::<FUSED>(work, &ph, hx, &mut delta, &mut d2) {
             return None;
         }
     }
@@ -406,7 +445,7 @@ impl Scalar {
     /// correction so far is `hx` into the lower triangle of `work`, `delta` and `d2`;
     /// `false` (nothing changed) when the variance is not positive.
     #[inline(always)]
-    fn fuse(
+    fn fuse<const FUSED: bool>(
         &self,
         work: &mut [[f64; NT]; NT],
         ph: &[f64; NT],
@@ -422,13 +461,13 @@ impl Scalar {
         *d2 += e * e * inv;
         let gain = e * inv;
         for (x, p) in delta.iter_mut().zip(ph) {
-            *x += p * gain;
+            *x = mul_add::<FUSED>(*x, *p, gain);
         }
         for (j, w) in work.iter_mut().enumerate() {
             let c = ph[j] * inv;
             if let (Some(lower), Some(p)) = (w.get_mut(j..), ph.get(j..)) {
                 for (x, y) in lower.iter_mut().zip(p) {
-                    *x -= y * c;
+                    *x = mul_add::<FUSED>(*x, -*y, c);
                 }
             }
         }
@@ -672,21 +711,70 @@ pub(super) struct ProcessNoise {
 /// The tether filter's covariance as it carries it: on the tangent coordinates of the
 /// constraint at `state` (`P = T Sigma T^T`, [`TangentCovariance::expand`]). After a tether
 /// update this is the filter's covariance; the 12 x 12 one is formed when it is read.
+///
+/// It holds two slots of a basis and a 10 x 10 covariance: the current one, and the one the
+/// next update writes its own into (then the roles swap), so that an update neither zeroes
+/// a new matrix nor copies its result into the filter, and a failed update leaves the
+/// covariance as it was.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct TangentCovariance {
     /// The state whose tangent space this is.
-    pub state: RigidBodyState,
-    /// The tangent basis there.
-    pub basis: TangentBasis,
-    /// The covariance of the tangent coordinates.
-    pub sigma: Tangent,
+    state: RigidBodyState,
+    /// `slots[current]` holds the basis at `state` and the covariance; the other is
+    /// scratch space.
+    slots: [TangentSlot; 2],
+    current: usize,
+}
+
+/// A tangent basis and a covariance on it.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct TangentSlot {
+    basis: TangentBasis,
+    sigma: Tangent,
 }
 
 impl TangentCovariance {
+    /// The tangent covariance of `est` (on the constraint), gathered from its 12 x 12
+    /// covariance; `None` when no basis can be formed.
+    fn gather(dynamics: &Dynamics, est: &Estimate) -> Option<Self> {
+        let c = dynamics.constraint_jacobian(&est.state)?;
+        let basis = TangentBasis::new(&c, TangentBasis::axis_of(&c))?;
+        let slot = TangentSlot {
+            basis,
+            sigma: basis.gather(&est.covariance),
+        };
+        Some(Self {
+            state: est.state,
+            slots: [slot; 2],
+            current: 0,
+        })
+    }
+
+    /// The current slot.
+    fn slot(&self) -> &TangentSlot {
+        self.slots.get(self.current).unwrap_or(&self.slots[0])
+    }
+
+    /// The current slot (read) and the scratch slot (written), apart.
+    fn split(&mut self) -> (&TangentSlot, &mut TangentSlot) {
+        let [a, b] = &mut self.slots;
+        match self.current {
+            0 => (a, b),
+            _ => (b, a),
+        }
+    }
+
+    /// Makes the scratch slot the current one, at `state`.
+    fn commit(&mut self, state: RigidBodyState) {
+        self.state = state;
+        self.current = 1 - self.current.min(1);
+    }
+
     /// `P = T Sigma T^T`.
     pub(super) fn expand(&self) -> Covariance {
+        let slot = self.slot();
         let mut p = Covariance::zeros();
-        self.basis.expand_into(&self.sigma, &mut p);
+        slot.basis.expand_into(&slot.sigma, &mut p);
         p
     }
 }
@@ -714,53 +802,51 @@ impl TetherStep<'_> {
         }
     }
 
-    /// The prediction on the tangent space: the state at `t` and the basis there, with the
-    /// covariance of its tangent coordinates written into `sigma` (an out-parameter: the
-    /// matrices are not moved through return values). The start's tangent covariance is
-    /// `cached` when that is at `est.state`, otherwise gathered from `est.covariance`.
-    /// `None` without a tether or when a basis cannot be formed.
+    /// The prediction on the tangent space from `est`'s time and state, with the basis and
+    /// tangent covariance `start` there: the state at `t`, with the basis there and the
+    /// covariance of its tangent coordinates written into `out` (an out-parameter: the
+    /// matrices are not moved through return values). `None` without a tether or when
+    /// a basis cannot be formed.
     fn predict(
         &self,
         est: &Estimate,
-        cached: Option<&TangentCovariance>,
+        start: &TangentSlot,
         t: f64,
-        sigma: &mut Tangent,
-    ) -> Option<(RigidBodyState, TangentBasis)> {
-        let dt = t - est.t;
-        let gathered;
-        let (basis, start) = match cached {
-            Some(cached) if cached.state == est.state => (cached.basis, &cached.sigma),
-            _ => {
-                let c = self.dynamics.constraint_jacobian(&est.state)?;
-                let basis = TangentBasis::new(&c, TangentBasis::axis_of(&c))?;
-                gathered = basis.gather(&est.covariance);
-                (basis, &gathered)
-            }
+        out: &mut TangentSlot,
+    ) -> Option<RigidBodyState> {
+        let TangentSlot { basis: next, sigma } = out;
+        let TangentSlot {
+            basis,
+            sigma: start,
+        } = start;
+        let Environment::Tether(tether) = self.dynamics.environment() else {
+            return None;
         };
+        let dt = t - est.t;
         let (n, h) = self.dynamics.steps(dt);
-        let (state, c_next, next, f_rows, flow) = if n == 1 && h <= SHORT_STEP {
+        let (state, c_next, f_rows, flow) = if n == 1 && h <= SHORT_STEP {
             // One step: the reduced rate matrix at the midpoint, F_r = exp(h A_r) to
             // second order on the tangent coordinates.
             let raw = self.dynamics.rk4(&est.state, h);
             let (state, c_next) = self.dynamics.project_with_constraint(&raw)?;
-            let next = TangentBasis::new(&c_next, basis.axis())?;
+            next.set(&c_next, basis.axis())?;
             let mid = midpoint(&est.state, &raw);
-            let rates = self.dynamics.tether_rates_at(&mid)?;
-            let rows = basis.rate_rows(&next, &rates);
+            let rates = self.dynamics.tether_rates_on(tether, &mid);
+            let rows = basis.rate_rows(next, &rates);
             let (f_rows, flow) = reduced_step_map(&rows, &mid.angular_velocity.cross_matrix(), h);
-            (state, c_next, next, f_rows, flow)
+            (state, c_next, f_rows, flow)
         } else {
             let (state, f) = self.dynamics.flow_with_jacobian(&est.state, dt);
             let c_next = self.dynamics.constraint_jacobian(&state)?;
-            let next = TangentBasis::new(&c_next, basis.axis())?;
+            next.set(&c_next, basis.axis())?;
             let flow = basis.reduce(&f);
             let f_rows = std::array::from_fn(|i| std::array::from_fn(|j| flow[(i, j)]));
-            (state, c_next, next, f_rows, flow)
+            (state, c_next, f_rows, flow)
         };
         // The lower triangle; the noise below completes and mirrors it.
         congruence_lower_into(&f_rows, &flow, start, sigma);
         next.add_conditioned_noise(sigma, &self.process_noise(dt), &c_next)?;
-        Some((state, next))
+        Some(state)
     }
 
     /// The tether's propagation on the tangent space (see the module documentation);
@@ -772,14 +858,22 @@ impl TetherStep<'_> {
         cached: Option<&TangentCovariance>,
         t: f64,
     ) -> Option<Estimate> {
-        let mut sigma = Tangent::zeros();
-        let (state, basis) = self.predict(est, cached, t, &mut sigma)?;
+        let gathered;
+        let start = match cached {
+            Some(cached) if cached.state == est.state => cached,
+            _ => {
+                gathered = TangentCovariance::gather(self.dynamics, est)?;
+                &gathered
+            }
+        };
+        let mut slot = *start.slot();
+        let state = self.predict(est, start.slot(), t, &mut slot)?;
         let mut out = Estimate {
             t,
             state,
             covariance: Covariance::zeros(),
         };
-        basis.expand_into(&sigma, &mut out.covariance);
+        slot.basis.expand_into(&slot.sigma, &mut out.covariance);
         Some(out)
     }
 
@@ -801,43 +895,91 @@ impl TetherStep<'_> {
         cache: &mut Option<TangentCovariance>,
         pose: &ValidPose,
     ) -> Result<(bool, f64)> {
-        let failure = |step: &str| EstimationError::NumericalFailure {
-            step: step.to_owned(),
-        };
-        let mut sigma = Tangent::zeros();
-        let (predicted, basis) = self
-            .predict(est, cache.as_ref(), pose.t, &mut sigma)
+        match cache {
+            Some(cached) if cached.state == est.state => self.update_in_place(est, cached, pose),
+            _ => {
+                let mut fresh = TangentCovariance::gather(self.dynamics, est)
+                    .ok_or_else(|| failure("tether tangent space"))?;
+                let outcome = self.update_in_place(est, &mut fresh, pose)?;
+                *cache = Some(fresh);
+                Ok(outcome)
+            }
+        }
+    }
+
+    /// [`TetherStep::update`] from the tangent covariance `tc` at `est.state`: the new
+    /// covariance is written into `tc`'s scratch buffer, which becomes the covariance when
+    /// the update succeeds (`tc` is unchanged otherwise).
+    fn update_in_place(
+        &self,
+        est: &mut Estimate,
+        tc: &mut TangentCovariance,
+        pose: &ValidPose,
+    ) -> Result<(bool, f64)> {
+        let (start, slot) = tc.split();
+        let predicted = self
+            .predict(est, start, pose.t, slot)
             .ok_or_else(|| failure("tether tangent space"))?;
         let (r, variances) = pose_residual(self.settings, &predicted, pose);
-        let (accepted, d2, delta) = basis
-            .pose_update(&mut sigma, &r, &variances, self.settings.gate_threshold)
+        let (accepted, d2, delta) = slot
+            .basis
+            .pose_update(
+                &mut slot.sigma,
+                &r,
+                &variances,
+                self.settings.gate_threshold,
+            )
             .ok_or_else(|| failure("innovation variance"))?;
         if !accepted {
             est.t = pose.t;
             est.state = predicted;
-            *cache = Some(TangentCovariance {
-                state: predicted,
-                basis,
-                sigma,
-            });
+            tc.commit(predicted);
             return Ok((false, d2));
         }
-        let corrected = predicted.retract(&basis.tangent(&delta));
-        let next = self.dynamics.project_with_constraint(&corrected);
-        let (state, next) = next
-            .and_then(|(state, c)| Some((state, TangentBasis::new(&c, basis.axis())?)))
-            .ok_or_else(|| failure("tether tangent space"))?;
+        let corrected = predicted.retract(&slot.basis.tangent(&delta));
+        // The basis at the projected state, in place of the predicted one (no longer
+        // needed); the slot only becomes the covariance on success.
+        let axis = slot.basis.axis();
+        // (The pair by reference: moving the constraint Jacobian out would copy it.)
+        let projected = self.dynamics.project_with_constraint(&corrected);
+        let state = match &projected {
+            Some(pair) => slot.basis.set(&pair.1, axis).map(|()| pair.0),
+            None => None,
+        }
+        .ok_or_else(|| failure("tether tangent space"))?;
         if !state.is_finite() {
             return Err(failure("state update"));
         }
         est.t = pose.t;
         est.state = state;
-        *cache = Some(TangentCovariance {
-            state,
-            basis: next,
-            sigma,
-        });
+        tc.commit(state);
         Ok((true, d2))
+    }
+}
+
+/// A numerical failure of the tether step `step`.
+fn failure(step: &str) -> EstimationError {
+    EstimationError::NumericalFailure {
+        step: step.to_owned(),
+    }
+}
+
+/// [`TangentBasis::pose_update`]'s arguments, as a [`Kernel`].
+struct PoseUpdate<'a> {
+    basis: &'a TangentBasis,
+    sigma: &'a mut Tangent,
+    r: &'a [f64; 6],
+    variances: &'a [f64; 6],
+    gate: f64,
+}
+
+impl Kernel for PoseUpdate<'_> {
+    type Output = Option<(bool, f64, [f64; NT])>;
+
+    #[inline(always)]
+    fn run<const FUSED: bool>(self) -> Self::Output {
+        self.basis
+            .pose_update_with::<FUSED>(self.sigma, self.r, self.variances, self.gate)
     }
 }
 
@@ -950,6 +1092,20 @@ mod tests {
             }
             assert!((got - expected).abs().max() < 1e-9 * sigma.abs().max());
             assert_eq!(got, got.transpose());
+            // The portable instance, called directly, agrees with the dispatched one (fused
+            // on CPUs with AVX2 + FMA) to round-off.
+            let mut portable = sigma;
+            let Some((_, portable_d2, portable_delta)) =
+                basis.pose_update_with::<false>(&mut portable, &r, &variances, 1e9)
+            else {
+                panic!("portable update failed");
+            };
+            assert!((portable_d2 - got_d2).abs() <= 1e-12 * d2);
+            for k in 0..NT {
+                assert!((portable_delta[k] - delta[k]).abs() <= 1e-12 * dx.abs().max());
+            }
+            assert!((portable - got).abs().max() <= 1e-12 * sigma.abs().max());
+            assert_eq!(portable, portable.transpose());
             let mut gated = sigma;
             let Some((accepted, _, _)) = basis.pose_update(&mut gated, &r, &variances, 0.5 * d2)
             else {
@@ -975,7 +1131,7 @@ mod tests {
     #[test]
     fn reduced_step_map_equals_central_differences_of_the_step() {
         use crate::body::BodyModel;
-        use crate::environment::{Environment, Tether};
+        use crate::environment::Tether;
         use nalgebra::{UnitQuaternion, Vector3};
         let tether = Tether::new(
             Vector3::new(0.0, 0.0, 4.2),
@@ -1020,7 +1176,7 @@ mod tests {
         let kept_error = |delta: &[f64; NT]| -> [f64; NT] {
             let x = d.project(&d.rk4(&start.retract(&basis.tangent(delta)), h));
             let dx = x.difference(&end);
-            basis.kept.map(|i| dx[i])
+            basis.kept().map(|i| dx[i])
         };
         let mut numeric = Tangent::zeros();
         for j in 0..NT {
