@@ -225,6 +225,16 @@ fn aware_matches_velocities_and_plans_lower_peaks_than_agnostic() {
 }
 
 /// `input` moved to `t`: the object predicted there, the pads where `plan` has them.
+/// The input's own environment model, as the pipeline predicts with it.
+fn predictor_of(input: &PlanningInput) -> Predictor {
+    Predictor::new(
+        &input.body,
+        &input.environment,
+        &PredictorSettings::default(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
 fn shifted_input(
     input: &PlanningInput,
     predictor: &Predictor,
@@ -261,12 +271,7 @@ fn warm_replan_after_4_ms_takes_fewer_iterations_than_cold() {
             .unwrap_or_else(|e| panic!("{e}"));
         let first = planner.plan(&input).unwrap_or_else(|e| panic!("{e}"));
         assert!(first.stats.converged && !first.stats.warm);
-        let predictor = Predictor::new(
-            &input.body,
-            &input.environment,
-            &PredictorSettings::default(),
-        )
-        .unwrap_or_else(|e| panic!("{e}"));
+        let predictor = predictor_of(&input);
         let next = shifted_input(&input, &predictor, &first, input.t0 + 0.004);
         let warm = planner.plan(&next).unwrap_or_else(|e| panic!("{e}"));
         let mut cold_planner = Planner::new(PlannerConfig::default(), PlannerVariant::Aware)
@@ -284,6 +289,48 @@ fn warm_replan_after_4_ms_takes_fewer_iterations_than_cold() {
         assert!(!again.stats.warm && again.stats.converged);
         assert_eq!(again.stats.iterations, cold.stats.iterations);
     }
+}
+
+#[test]
+fn a_graded_approach_puts_knots_near_contact_and_replans_warm() {
+    let mut config = PlannerConfig::default();
+    config.approach_step_ratio = 0.6;
+    let input = swing_input();
+    let mut planner =
+        Planner::new(config.clone(), PlannerVariant::Aware).unwrap_or_else(|e| panic!("{e}"));
+    let first = planner.plan(&input).unwrap_or_else(|e| panic!("{e}"));
+    let details = planner
+        .last_details()
+        .cloned()
+        .unwrap_or_else(|| panic!("no details"));
+    check_solution(&first, &details, &config);
+    // The approach samples sit on the geometric grid from t0 to the contact.
+    let approach = input.contact_time_guess - input.t0;
+    let scales = config.approach_step_scales();
+    let free: Vec<f64> = first.arms[0]
+        .samples
+        .iter()
+        .filter(|s| s.mode == ContactMode::Free)
+        .map(|s| s.t)
+        .collect();
+    assert_eq!(free.len(), scales.len() + 1);
+    let mut t = input.t0;
+    for (k, scale) in scales.iter().enumerate() {
+        assert!((free[k] - t).abs() < 1e-12, "knot {k}: {} vs {t}", free[k]);
+        t += scale * approach / scales.len() as f64;
+    }
+    assert!((free[scales.len()] - input.contact_time_guess).abs() < 1e-12);
+    let last_step = free[scales.len()] - free[scales.len() - 1];
+    assert!(
+        last_step < 0.25 * approach / scales.len() as f64,
+        "{last_step}"
+    );
+    // A re-plan 4 ms later re-samples the previous approach on its own grid.
+    let predictor = predictor_of(&input);
+    let next = shifted_input(&input, &predictor, &first, input.t0 + 0.004);
+    let warm = planner.plan(&next).unwrap_or_else(|e| panic!("{e}"));
+    assert!(warm.stats.warm && warm.stats.converged, "{:?}", warm.stats);
+    assert!(warm.stats.iterations < first.stats.iterations);
 }
 
 #[test]
@@ -491,12 +538,7 @@ fn replan_every_4ms(
     let mut planner =
         Planner::new(config.clone(), PlannerVariant::Aware).unwrap_or_else(|e| panic!("{e}"));
     let first = planner.plan(input).unwrap_or_else(|e| panic!("{e}"));
-    let predictor = Predictor::new(
-        &input.body,
-        &input.environment,
-        &PredictorSettings::default(),
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+    let predictor = predictor_of(input);
     let mut plan = first.clone();
     let mut t = input.t0;
     while t + 0.004 < input.contact_time_guess - before_contact {

@@ -157,31 +157,91 @@ pub(crate) fn congruence_dense_into<const N: usize>(
 ///
 /// `h = p f^T` (= `(f p)^T`) by column updates: column j of h is the sum of the columns of
 /// p weighted by row j of f. Then `f h` on the lower triangle, two columns at a time
-/// ([`lower_pair`]).
+/// ([`lower_pair`], which forms the two columns of `h` it needs). On x86-64 CPUs with AVX2 and FMA (detected at run time) the same
+/// loops run compiled for them, with fused multiply-adds ([`crate::simd`]); the result
+/// differs from the portable SSE2 one by round-off only.
 pub(crate) fn congruence_lower_into<const N: usize>(
     f_rows: &[[f64; N]; N],
     f: &Square<N>,
     p: &Square<N>,
     out: &mut Square<N>,
 ) {
-    let mut h = Square::<N>::zeros();
-    for (h_col, f_row) in h.as_mut_slice().chunks_exact_mut(N).zip(f_rows) {
-        let mut acc = [0.0; N];
-        for (p_col, &s) in p.as_slice().chunks_exact(N).zip(f_row) {
-            axpy(&mut acc, p_col, s);
-        }
-        h_col.copy_from_slice(&acc);
+    crate::simd::run(CongruenceLower { f_rows, f, p, out });
+}
+
+/// The arguments of [`congruence_lower_into`], as a [`crate::simd::Kernel`].
+struct CongruenceLower<'a, const N: usize> {
+    f_rows: &'a [[f64; N]; N],
+    f: &'a Square<N>,
+    p: &'a Square<N>,
+    out: &'a mut Square<N>,
+}
+
+impl<const N: usize> crate::simd::Kernel for CongruenceLower<'_, N> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<const FUSED: bool>(self) {
+        congruence_lower_with::<N, FUSED>(self.f_rows, self.f, self.p, self.out);
     }
-    lower_pair::<N, 0>(f, &h, out);
-    lower_pair::<N, 2>(f, &h, out);
-    lower_pair::<N, 4>(f, &h, out);
-    lower_pair::<N, 6>(f, &h, out);
-    lower_pair::<N, 8>(f, &h, out);
-    lower_pair::<N, 10>(f, &h, out);
+}
+
+/// [`congruence_lower_into`] with plain (`FUSED = false`, the portable path) or fused
+/// multiply-adds.
+#[inline(always)]
+pub(crate) fn congruence_lower_with<const N: usize, const FUSED: bool>(
+    f_rows: &[[f64; N]; N],
+    f: &Square<N>,
+    p: &Square<N>,
+    out: &mut Square<N>,
+) {
+    lower_pair::<N, 0, FUSED>(f_rows, f, p, out);
+    lower_pair::<N, 2, FUSED>(f_rows, f, p, out);
+    lower_pair::<N, 4, FUSED>(f_rows, f, p, out);
+    lower_pair::<N, 6, FUSED>(f_rows, f, p, out);
+    lower_pair::<N, 8, FUSED>(f_rows, f, p, out);
+    lower_pair::<N, 10, FUSED>(f_rows, f, p, out);
     for j in 12..N {
+        let h_j = h_column::<N, FUSED>(p, f_rows.get(j));
         for i in j..N {
-            out[(i, j)] = (0..N).map(|k| f[(i, k)] * h[(k, j)]).sum();
+            out[(i, j)] = (0..N).fold(0.0, |acc, k| mul_add::<FUSED>(acc, f[(i, k)], h_j[k]));
         }
+    }
+}
+
+/// Column `j` of `h = p f^T` given row `j` of `f` (zeros for `None`): the sum of the
+/// columns of `p` weighted by it.
+#[inline(always)]
+fn h_column<const N: usize, const FUSED: bool>(
+    p: &Square<N>,
+    f_row: Option<&[f64; N]>,
+) -> [f64; N] {
+    let mut acc = [0.0; N];
+    if let Some(f_row) = f_row {
+        for (p_col, &s) in p.as_slice().chunks_exact(N).zip(f_row) {
+            axpy_with::<N, FUSED>(&mut acc, p_col, s);
+        }
+    }
+    acc
+}
+
+/// `acc + a b`: fused (one rounding) when `FUSED`, which only code compiled with the FMA
+/// instructions enabled ([`crate::simd`]) asks for (elsewhere `mul_add` is a library
+/// call); otherwise the plain product and sum.
+#[inline(always)]
+pub(crate) fn mul_add<const FUSED: bool>(acc: f64, a: f64, b: f64) -> f64 {
+    if FUSED {
+        a.mul_add(b, acc)
+    } else {
+        acc + a * b
+    }
+}
+
+/// `acc += col * s`, plain or fused ([`mul_add`]).
+#[inline(always)]
+fn axpy_with<const N: usize, const FUSED: bool>(acc: &mut [f64; N], col: &[f64], s: f64) {
+    for (a, c) in acc.iter_mut().zip(col) {
+        *a = mul_add::<FUSED>(*a, *c, s);
     }
 }
 
@@ -203,31 +263,36 @@ pub(crate) fn mirror_upper<const N: usize>(a: &mut Square<N>) {
     }
 }
 
-/// Columns `J` and `J + 1` of `a b` from row `J` on, as column updates
-/// `acc += a[:, k] b[k, j]` over the rows `J..N` only. `J` is a constant so that the row
+/// Columns `J` and `J + 1` of `a h` (`h = p f^T`, its two columns formed here from rows
+/// `J`, `J + 1` of `f`: no `N x N` matrix `h` is stored) from row `J` on, as column updates
+/// `acc += a[:, k] h[k, j]` over the rows `J..N` only. `J` is a constant so that the row
 /// range is fixed at compile time (vectorised, no bounds to test); nothing for `J >= N`.
 /// Column `J + 1`'s entry in row `J` lies above the diagonal and is not written.
 #[inline(always)]
-fn lower_pair<const N: usize, const J: usize>(a: &Square<N>, b: &Square<N>, out: &mut Square<N>) {
+fn lower_pair<const N: usize, const J: usize, const FUSED: bool>(
+    f_rows: &[[f64; N]; N],
+    a: &Square<N>,
+    p: &Square<N>,
+    out: &mut Square<N>,
+) {
     if J >= N {
         return;
     }
-    let b_slice = b.as_slice();
     let (b0, b1) = (
-        b_slice.get(N * J..N * J + N).unwrap_or(&[]),
-        b_slice.get(N * (J + 1)..N * (J + 1) + N).unwrap_or(&[]),
+        h_column::<N, FUSED>(p, f_rows.get(J)),
+        h_column::<N, FUSED>(p, f_rows.get(J + 1)),
     );
     let mut acc0 = [0.0; N];
     let mut acc1 = [0.0; N];
-    for ((a_col, &s0), &s1) in a.as_slice().chunks_exact(N).zip(b0).zip(b1) {
+    for ((a_col, &s0), &s1) in a.as_slice().chunks_exact(N).zip(&b0).zip(&b1) {
         let (Some(lo0), Some(lo1), Some(rows)) =
             (acc0.get_mut(J..), acc1.get_mut(J..), a_col.get(J..))
         else {
             continue;
         };
         for ((x0, x1), y) in lo0.iter_mut().zip(lo1.iter_mut()).zip(rows) {
-            *x0 += y * s0;
-            *x1 += y * s1;
+            *x0 = mul_add::<FUSED>(*x0, *y, s0);
+            *x1 = mul_add::<FUSED>(*x1, *y, s1);
         }
     }
     let o = out.as_mut_slice();
