@@ -414,7 +414,13 @@ impl Kkt {
         delta_w: f64,
         delta_c: f64,
     ) {
-        self.values.iter_mut().for_each(|v| *v = 0.0);
+        // The diagonal is assigned below; only the off-diagonal entries
+        // accumulate from zero.
+        let dim = self.nw + self.m;
+        self.values[dim..].iter_mut().for_each(|v| *v = 0.0);
+        self.values[sigma.len().min(self.nw)..self.nw]
+            .iter_mut()
+            .for_each(|v| *v = 0.0);
         for (i, s) in sigma.iter().enumerate().take(self.nw) {
             self.values[i] = s + delta_w + self.static_reg;
         }
