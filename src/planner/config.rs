@@ -31,7 +31,8 @@ pub enum ReplanStrategy {
 #[non_exhaustive]
 pub struct PlannerConfig {
     /// Intervals of the approach (free) phase, `≥ 1`. Default 6. The free
-    /// phase spans `[t0, t_c]` with equal, fixed steps.
+    /// phase spans `[t0, t_c]` with fixed steps (equal unless
+    /// [`Self::approach_step_ratio`] is below 1).
     pub free_intervals: usize,
     /// Ratio of consecutive approach steps, in `(0, 1]`. Default 1 (equal steps).
     /// Below 1 the steps shrink geometrically toward contact, so that the face
