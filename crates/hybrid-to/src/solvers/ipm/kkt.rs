@@ -362,7 +362,7 @@ impl Kkt {
         static_reg: f64,
         factorisation: KktFactorisation,
     ) -> Result<(), LinSolveError> {
-        match (factorisation, self.supernodal.is_some()) {
+        let backend_changed = match (factorisation, self.supernodal.is_some()) {
             (KktFactorisation::Supernodal, false) => {
                 // Its own pairing of zero-diagonal nodes replaces the
                 // simplicial backend's deferrals; kept across solves.
@@ -370,21 +370,31 @@ impl Kkt {
                 f.analyse(&self.pattern)?;
                 self.stats.analyses += 1;
                 self.supernodal = Some(f);
+                true
             }
-            (KktFactorisation::Simplicial, true) => self.supernodal = None,
-            _ => {}
-        }
+            (KktFactorisation::Simplicial, true) => {
+                self.supernodal = None;
+                true
+            }
+            _ => false,
+        };
+        // The pivot numbering depends on the backend's order and the signs of
+        // the static part only: unchanged settings (every warm re-solve) keep it.
+        let unchanged_reg = static_reg == self.static_reg;
         if self.supernodal.is_some() {
             self.static_reg = static_reg;
-            self.relabel();
+            if backend_changed || !unchanged_reg {
+                self.relabel();
+            }
             return Ok(());
         }
         // Deferred pivots are kept: they are a structural fix (a variable
         // with a zero diagonal), and forgetting them made every solve of the
         // exact mode redo the same re-analyses.
-        if static_reg == self.static_reg {
-            // The backend may have changed back to this one.
-            self.relabel();
+        if unchanged_reg {
+            if backend_changed {
+                self.relabel();
+            }
             return Ok(());
         }
         let dim = self.nw + self.m;
