@@ -22,12 +22,7 @@ impl Nlp for DoubleWell {
         }
     }
     fn bounds(&self, out: &mut NlpBounds) {
-        *out = NlpBounds {
-            x_lower: vec![f64::NEG_INFINITY; 2],
-            x_upper: vec![f64::INFINITY; 2],
-            g_lower: Vec::new(),
-            g_upper: Vec::new(),
-        };
+        *out = NlpBounds::unbounded(2, 0);
     }
     fn initial_point(&self, out: &mut Iterate) {
         *out = Iterate::primal(vec![0.1, 0.5]);
