@@ -2,7 +2,9 @@
 
 use hybrid_to::derivative_check::{check_derivatives, DerivativeCheckSettings};
 use hybrid_to::{IpmSettings, IpmSolver, Nlp, NlpBounds};
-use impact_catching::mmto_reference::{MmtoReferenceError, ReferenceMmto, Scenario, Variant};
+use impact_catching::mmto_reference::{
+    warm_start_settings, MmtoReferenceError, ReferenceMmto, Scenario, Variant,
+};
 
 const CASES: [(Variant, Scenario); 4] = [
     (Variant::Aware, Scenario::A),
@@ -157,6 +159,86 @@ fn ipm_from_the_cold_guess_reaches_the_reference_optimum() {
         if variant == Variant::Aware {
             assert!(rel(a.objective, f_ref) < 1e-6, "{name}: {}", a.objective);
         }
+    }
+}
+
+/// Perturbed initial states of aware A (`reference-solution.json`, warm
+/// states 1, 6 and 14) on which warm starts with Ipopt's pushes (`1e-6`,
+/// `μ₀ = 1e-3`) took 98 iterations, failed, and took 842 iterations.
+const HARD_WARM_STATES: [[f64; 12]; 3] = [
+    [
+        -0.002451304123,
+        0.709108763059,
+        0.61130348259,
+        -0.098930052959,
+        0.009910005669,
+        0.005853238384,
+        0.004313714992,
+        -0.862080552448,
+        -0.086504439529,
+        -0.013591518646,
+        0.004501584171,
+        0.481757680318,
+    ],
+    [
+        0.003740770261,
+        0.711280147383,
+        0.607574158158,
+        -0.093098513583,
+        0.008898963423,
+        0.008078335764,
+        0.002461535686,
+        -0.891861550812,
+        -0.087311022582,
+        0.01711622739,
+        0.002093059507,
+        0.487222099938,
+    ],
+    [
+        -0.001933405091,
+        0.714271508447,
+        0.610916400351,
+        -0.097437982903,
+        0.002704523678,
+        -0.00632221207,
+        -0.015468977196,
+        -0.882468026946,
+        -0.067131034589,
+        0.012608871532,
+        0.00919956996,
+        0.484528198101,
+    ],
+];
+
+/// Primal-dual warm starts from the nominal solution with
+/// [`warm_start_settings`] solve perturbed problems in far fewer iterations
+/// than the cold solve, at the same accuracy.
+#[test]
+fn warm_starts_from_the_nominal_solution_are_fast() {
+    let mut mmto = ReferenceMmto::new(Variant::Aware, Scenario::A).expect("builds");
+    let mut cold = IpmSolver::new(IpmSettings::default()).expect("settings");
+    let nominal = cold.solve(&mut mmto);
+    assert!(nominal.status.is_solved(), "{:?}", nominal.status);
+    let mut settings = warm_start_settings(1e-8);
+    settings.max_iter = 200;
+    let mut warm = IpmSolver::new(settings).expect("settings");
+    for (k, s0) in HARD_WARM_STATES.iter().enumerate() {
+        mmto.set_initial_state(*s0).expect("finite");
+        let start = mmto.warm_start(&nominal);
+        let sol = warm.solve_from(&mut mmto, &start);
+        let a = mmto.assess(&sol.x).expect("evaluates");
+        println!(
+            "state {k}: {:?} in {} iterations (cold nominal {}), f = {:.8}, viol = {:.1e}",
+            sol.status, sol.iterations, nominal.iterations, a.objective, a.violation
+        );
+        assert!(sol.status.is_solved(), "state {k}: {:?}", sol.status);
+        assert!(a.violation <= 1e-6, "state {k}: {}", a.violation);
+        assert!(
+            2 * sol.iterations <= nominal.iterations,
+            "state {k}: {} warm vs {} cold iterations",
+            sol.iterations,
+            nominal.iterations
+        );
     }
 }
 
