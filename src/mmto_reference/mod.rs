@@ -186,7 +186,7 @@ impl From<EvalError> for MmtoReferenceError {
 /// and the solve then creeps at `μ = 10⁻³` with short steps (reference-MMTO
 /// warm starts: 68–95 iterations median, 14–17 of 20 solved). With these
 /// values the first barrier problem is solved in a few iterations near the
-/// start and `μ` then falls superlinearly: 20–27 iterations median and all
+/// start and `μ` then falls superlinearly: 19–27 iterations median and all
 /// 80 perturbed problems solved, to the reference's warm-start optima.
 pub fn warm_start_settings(tol: f64) -> IpmSettings {
     let mut s = IpmSettings::default();
