@@ -187,7 +187,12 @@ impl From<EvalError> for MmtoReferenceError {
 /// warm starts: 68–95 iterations median, 14–17 of 20 solved). With these
 /// values the first barrier problem is solved in a few iterations near the
 /// start and `μ` then falls superlinearly: 19–27 iterations median and all
-/// 80 perturbed problems solved, to the reference's warm-start optima.
+/// 80 perturbed problems solved. Every problem the reference's options solve
+/// ends at the same local optimum but one (aware B, state 14, 188
+/// iterations there). A multiplier push of `1e-2` instead of `2e-2` moved 5
+/// of the aware-A warm solves to other local optima; `μ₀ = 3e-2` with a
+/// push of `3e-2` shortens the slowest solves (at most 37 instead of 92
+/// iterations) but lengthens the medians by 0–3.5 iterations.
 pub fn warm_start_settings(tol: f64) -> IpmSettings {
     let mut s = IpmSettings::default();
     s.tol = tol;
@@ -204,7 +209,7 @@ pub const WARM_MU_INIT: f64 = 2e-2;
 /// into their bounds ([`warm_start_settings`]).
 pub const WARM_BOUND_PUSH: f64 = 1e-3;
 /// Smallest initial bound multiplier of a warm start ([`warm_start_settings`]).
-pub const WARM_MULT_BOUND_PUSH: f64 = 1e-2;
+pub const WARM_MULT_BOUND_PUSH: f64 = 2e-2;
 
 /// Objective and largest violation of a point.
 #[derive(Debug, Clone, Copy, PartialEq)]
