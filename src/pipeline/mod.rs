@@ -36,6 +36,7 @@
 //! - The feed-forward assumes the pad's effective mass is known
 //!   ([`ControlSettings::effective_mass_kg`](control::ControlSettings::effective_mass_kg)).
 
+pub mod capture;
 pub mod control;
 mod error;
 pub mod layout;
@@ -45,6 +46,7 @@ pub mod system;
 pub mod timeline;
 mod worker;
 
+pub use capture::{Capture, CaptureSettings};
 pub use control::{
     setpoint_from_sample, ArmCommand, CartesianSetpoint, ContactAdjustment, ControlSettings,
     ControlTick, DualArmController,

@@ -21,12 +21,17 @@ use std::time::Instant;
 
 use estimation::RigidBodyState;
 use iiwa_driver::JointVector;
-use nalgebra::{Isometry3, Translation3, Vector3};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::control::{ContactAdjustment, ControlSettings, ControlTick, DualArmController};
+use super::capture::{
+    Capture, CaptureFace, CaptureModel, CaptureSettings, MeasuredObject, PoseHistory,
+};
+use super::control::{
+    setpoint_from_sample, ContactAdjustment, ControlSettings, ControlTick, DualArmController,
+};
 use super::error::{PipelineError, Result};
 use super::layout::{RobotLayout, JOINT2_HEIGHT_M};
 use super::perception::{Perception, PerceptionSettings, PerceptionTimings};
@@ -89,6 +94,9 @@ pub struct SystemSettings {
     /// of their data, and runs are reproducible); true for real-time links such as
     /// FRI, where a tick that waits misses the robot's cycle.
     pub background_planning: bool,
+    /// Post-contact capture: brake the measured object instead of following the
+    /// open-loop contact plan ([`CaptureSettings`]). Default off.
+    pub capture: CaptureSettings,
     /// Perception settings.
     pub perception: PerceptionSettings,
     /// Control settings (mass, stiffness clamp and damping ratio are overwritten by the
@@ -117,6 +125,7 @@ impl Default for SystemSettings {
             slip_squeeze_stiffness_n_m: 2000.0,
             stored_guess: true,
             background_planning: false,
+            capture: CaptureSettings::default(),
             perception: PerceptionSettings::default(),
             control: ControlSettings::default(),
             planner: PlannerConfig::default(),
@@ -132,6 +141,7 @@ impl SystemSettings {
     /// # Errors
     /// [`PipelineError::InvalidSetting`] naming the bad field.
     pub fn validate(&self) -> Result<()> {
+        self.capture.validate()?;
         if !(self.observe_period_s.is_finite() && self.observe_period_s > 0.0) {
             return Err(PipelineError::setting(
                 "observe_period_s",
@@ -369,6 +379,10 @@ pub struct CatchingSystem<L: JointLink = DirectLink> {
     next_observation: f64,
     duration: f64,
     in_contact: bool,
+    /// Motion-capture poses, for the capture's velocity fit.
+    poses: PoseHistory,
+    /// The braking reference once capture has started.
+    capture: Option<Capture>,
     /// Perception timings of the input the background planner is working on.
     pending_timings: Option<PerceptionTimings>,
 }
@@ -465,6 +479,8 @@ impl<L: JointLink> CatchingSystem<L> {
             next_observation: 0.0,
             duration,
             in_contact: false,
+            poses: PoseHistory::default(),
+            capture: None,
             pending_timings: None,
             settings,
         })
@@ -525,16 +541,19 @@ impl<L: JointLink> CatchingSystem<L> {
             self.next_observation += self.settings.observe_period_s;
             self.observe_and_plan()?;
         }
-        let tick = match &self.plan {
-            Some(plan) => {
+        self.start_capture(t)?;
+        let mut capture = self.capture.take();
+        let tick = match (&self.plan, &mut capture) {
+            (_, Some(capture)) => self.capture_tick(capture, t),
+            (Some(plan), None) => {
                 let adjust = if self.in_contact && self.settings.object_feedback {
                     self.contact_adjustments(plan, t)
                 } else {
                     None
                 };
-                self.controller.tick_following(plan, t, adjust.as_ref())?
+                self.controller.tick_following(plan, t, adjust.as_ref())
             }
-            None => {
+            (None, None) => {
                 let mut hold = self.controller.hold_setpoints(t);
                 for h in &mut hold {
                     h.stiffness = Vector3::repeat(self.settings.hold_stiffness_n_m);
@@ -544,9 +563,11 @@ impl<L: JointLink> CatchingSystem<L> {
                     });
                 }
                 let next = hold.map(|h| h.position);
-                self.controller.track(t, hold, next)?
+                self.controller.track(t, hold, next)
             }
         };
+        self.capture = capture;
+        let tick = tick?;
         self.timeline.ik_ms.push(tick.ik_ms);
         let commands = [tick.arms[0].q_command, tick.arms[1].q_command];
         let reported = self.link.exchange(t, &commands)?;
@@ -592,6 +613,105 @@ impl<L: JointLink> CatchingSystem<L> {
             }
         }
         Ok(tick)
+    }
+
+    /// Starts the capture ([`SystemSettings::capture`]) when it is enabled, due and
+    /// not yet running: `delay_s` after the first touch, with a plan (its contact
+    /// faces) and a velocity fit of the poses since the touch.
+    fn start_capture(&mut self, t: f64) -> Result<()> {
+        let settings = self.settings.capture;
+        if !settings.enabled || self.capture.is_some() {
+            return Ok(());
+        }
+        let (Some(first), Some(plan)) = (self.timeline.first_contact_t, &self.plan) else {
+            return Ok(());
+        };
+        if t < first + settings.delay_s {
+            return Ok(());
+        }
+        let Some(object) = self.measured_object(t, first) else {
+            return Ok(());
+        };
+        let (Some(a0), Some(a1)) = (plan.arms.first(), plan.arms.get(1)) else {
+            return Ok(());
+        };
+        let faces = [a0, a1].map(|a| CaptureFace {
+            point_body: a.contact_point_body,
+            normal_body: a.contact_normal_body,
+        });
+        let mut pads = [Vector3::zeros(); 2];
+        for (k, p) in pads.iter_mut().enumerate() {
+            *p = self
+                .world
+                .pad_state(k)
+                .map_err(|e| PipelineError::input("pad state", e.to_string()))?
+                .position;
+        }
+        let model = CaptureModel {
+            mass: self.setup.init.body.mass,
+            friction: self.settings.planner.friction,
+            pad_radius: self.settings.world.pad_radius_m,
+            gravity: self.setup.init.body.gravity,
+        };
+        tracing::debug!(t, v = ?object.velocity, "capture starts");
+        self.capture = Some(Capture::start(settings, t, pads, &object, faces, model)?);
+        Ok(())
+    }
+
+    /// The object from the newest motion-capture pose, its velocity fitted to the poses
+    /// since `since` within the capture's window, the position extrapolated to `t`.
+    fn measured_object(&self, t: f64, since: f64) -> Option<MeasuredObject> {
+        let (t_pose, position, orientation) = self.poses.latest()?;
+        let velocity = self
+            .poses
+            .velocity_since(since, self.settings.capture.window_s)?;
+        let window = self.settings.capture.window_s;
+        Some(MeasuredObject {
+            position: position + velocity * (t - t_pose).max(0.0),
+            orientation,
+            velocity,
+            angular_velocity: self.poses.angular_velocity_since(since, window),
+        })
+    }
+
+    /// One control tick on the capture's braking reference, at the newest measured
+    /// pose of the object.
+    fn capture_tick(&mut self, capture: &mut Capture, t: f64) -> Result<ControlTick> {
+        let dt = self.settings.control.dt_s;
+        let first = self
+            .timeline
+            .first_contact_t
+            .unwrap_or(capture.start_time());
+        let object = self
+            .measured_object(t, first)
+            .ok_or_else(|| PipelineError::input("capture", "no pose"))?;
+        let control = *self.controller.settings();
+        let mut pads = [Vector3::zeros(); 2];
+        let mut pad_velocities = [Vector3::zeros(); 2];
+        for k in 0..2 {
+            let state = self
+                .world
+                .pad_state(k)
+                .map_err(|e| PipelineError::input("pad state", e.to_string()))?;
+            pads[k] = state.position;
+            pad_velocities[k] = state.velocity;
+        }
+        let (now, next) = capture.advance(t, dt, &object, &pads, &pad_velocities);
+        if tracing::enabled!(tracing::Level::TRACE) {
+            tracing::trace!(
+                t,
+                object = ?object.position,
+                v = ?object.velocity,
+                reference = ?[now[0].position, now[1].position],
+                force = ?[now[0].force, now[1].force],
+                pads = ?pads,
+                "capture"
+            );
+        }
+        let sp = |s: &PlanSample| setpoint_from_sample(s, &control);
+        let now = [sp(&now[0])?, sp(&now[1])?];
+        let next = [sp(&next[0])?.position, sp(&next[1])?.position];
+        self.controller.track(t, now, next)
     }
 
     /// Per arm, how its in-contact samples change: the normal part (along the planned
@@ -654,6 +774,11 @@ impl<L: JointLink> CatchingSystem<L> {
             .first_measurement_t
             .get_or_insert(measurement.t);
         self.perception.observe(&measurement)?;
+        self.poses.push(
+            measurement.t,
+            measurement.position,
+            UnitQuaternion::from_quaternion(measurement.orientation),
+        );
         self.timeline
             .estimation_ms
             .push(self.perception.last_update_ms());
