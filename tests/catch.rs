@@ -67,6 +67,28 @@ fn slip_squeeze_keeps_a_sliding_swing_between_the_pads() {
     );
 }
 
+/// The nominal flying box (5.2 m/s at contact) with 2 m/s pads and the graded approach
+/// grid: the pads touch early and the box slides through them, and after that the
+/// open-loop contact plan drags it on (not stopped within 1 s); with the post-contact
+/// capture the pads brake it and hold its CoM while it swings about the grip line.
+#[test]
+#[ignore = "slow in debug: two full catches with warm re-plans; run with --release --ignored"]
+fn capture_stops_the_nominal_flying_box() {
+    let setup = Scenario::Flying.nominal();
+    let run = |capture: bool| {
+        let mut settings = SystemSettings::default();
+        settings.planner.max_pad_speed = 2.0;
+        settings.planner.approach_step_ratio = 0.6;
+        settings.capture.enabled = capture;
+        CatchingSystem::new(&setup, PlannerVariant::Aware, 1, settings)
+            .and_then(CatchingSystem::run)
+            .unwrap_or_else(|e| panic!("{e}"))
+    };
+    assert_caught(&run(true));
+    let without = run(false);
+    assert!(!without.report.caught, "caught without the capture too");
+}
+
 /// The first 0.15 s of the swing catch: the first plan is made after 0.1 s of data
 /// and followed; the report and the command file are complete.
 #[test]
