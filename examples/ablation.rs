@@ -14,7 +14,7 @@
 //! sharing the cores, but the simulated outcome does not), `target/figures/ablation`. Writes `ablation.json`
 //! (`{"trials", "aware": {"success_rate", "median_peak_force_n"}, "agnostic": {...},
 //! "runs": [{"trial", "seed", "planner", "caught", "outcome", "peak_force_n",
-//! "contact_speed_m_s"}]}`, the peak force of a trial being the larger of the two arms'
+//! "contact_speed_m_s", "final_angular_speed_rad_s"}]}`, the peak force of a trial being the larger of the two arms'
 //! peaks; a run repeats with `catch --scenario S --randomise --seed SEED`) and
 //! `ablation.svg` (peak force per trial for both planners, caught filled, missed hollow).
 //! `--settings` reads a JSON `SystemSettings` (missing top-level fields take their
@@ -61,6 +61,9 @@ struct Trial {
     /// The larger of the two arms' peaks (N).
     peak_force_n: f64,
     contact_speed_m_s: f64,
+    /// The box's angular speed at the end of the run (rad/s): the judge tests the CoM
+    /// only, so a caught box may still turn about the line through the two contacts.
+    final_angular_speed_rad_s: f64,
 }
 
 fn summarise(trials: &[Trial]) -> VariantSummary {
@@ -158,9 +161,10 @@ fn main() -> Result<()> {
                             .map_or("caught".to_owned(), |f| format!("{f:?}"));
                         println!(
                             "  trial {trial:3} {:8}: {outcome:12} peak {peak:7.1} N, \
-                             contact speed {:.2} m/s",
+                             contact speed {:.2} m/s, final spin {:.2} rad/s",
                             variants[v].name(),
-                            run.report.contact_speed_m_s
+                            run.report.contact_speed_m_s,
+                            run.outcome.final_angular_speed_rad_s
                         );
                         let record = Trial {
                             trial,
@@ -170,6 +174,7 @@ fn main() -> Result<()> {
                             outcome,
                             peak_force_n: peak,
                             contact_speed_m_s: run.report.contact_speed_m_s,
+                            final_angular_speed_rad_s: run.outcome.final_angular_speed_rad_s,
                         };
                         if let Ok(mut d) = done.lock() {
                             if let Some(slot) = d.get_mut(i) {
@@ -207,7 +212,9 @@ fn main() -> Result<()> {
             s.median_peak_force_n
         );
     }
-    if ablation.agnostic.median_peak_force_n > 0.0 {
+    // The comparison needs both planners' trials (not with `--only`).
+    let both_ran = results.iter().all(|r| !r.is_empty());
+    if both_ran && ablation.agnostic.median_peak_force_n > 0.0 {
         println!(
             "  aware median peak is {:.0} % below agnostic",
             100.0

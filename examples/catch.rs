@@ -184,12 +184,13 @@ fn print_summary(run: &CatchRun) {
         None => println!("  no contact"),
     }
     println!(
-        "  outcome: {}  peak forces {:.1} / {:.1} N, contact speed {:.2} m/s, final speed {:.3} m/s",
+        "  outcome: {}  peak forces {:.1} / {:.1} N, contact speed {:.2} m/s, final speed {:.3} m/s (spin {:.2} rad/s)",
         if r.caught { "CAUGHT" } else { "missed" },
         r.peak_force_n[0],
         r.peak_force_n[1],
         r.contact_speed_m_s,
-        r.final_speed_m_s
+        r.final_speed_m_s,
+        run.outcome.final_angular_speed_rad_s
     );
     if let Some(f) = &run.outcome.failure {
         println!("  failure: {f:?}");

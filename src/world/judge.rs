@@ -48,6 +48,10 @@ pub struct Outcome {
     pub contact_speed_m_s: f64,
     /// Object CoM speed at the end (relative to the belt on the conveyor) (m/s).
     pub final_speed_m_s: f64,
+    /// Object angular speed at the end (rad/s). Not part of the success test, which
+    /// judges the CoM: a box held at two point contacts can still turn about the line
+    /// through them, and this says how fast it does.
+    pub final_angular_speed_rad_s: f64,
     /// Time from which the speed stayed below the threshold to the end (s), if it does at
     /// the end.
     pub stopped_time: Option<f64>,
@@ -70,6 +74,8 @@ pub(crate) struct StepObservation {
     pub approach_speed: [Option<f64>; 2],
     /// Object speed in the judge's frame (m/s).
     pub speed: f64,
+    /// Object angular speed (rad/s).
+    pub angular_speed: f64,
     /// Object CoM height (m).
     pub height: f64,
 }
@@ -150,9 +156,10 @@ impl Judge {
     /// The verdict at the current time.
     pub fn outcome(&self) -> Outcome {
         let c = &self.config;
-        let (t_end, final_speed, height) = self
-            .last
-            .map_or((0.0, 0.0, 0.0), |o| (o.t, o.speed, o.height));
+        let (t_end, final_speed, final_spin, height) =
+            self.last.map_or((0.0, 0.0, 0.0, 0.0), |o| {
+                (o.t, o.speed, o.angular_speed, o.height)
+            });
         let longest_gap = (0..2).fold(self.longest_gap, |g, arm| g.max(self.gap_to(arm, t_end)));
         let contact_lost = longest_gap > c.max_contact_gap_s;
         let stopped_time = if final_speed < c.stop_speed_m_s {
@@ -187,6 +194,7 @@ impl Judge {
             peak_force_n: self.peak,
             contact_speed_m_s: contact_speed,
             final_speed_m_s: final_speed,
+            final_angular_speed_rad_s: final_spin,
             stopped_time,
             contact_lost,
             longest_contact_gap_s: longest_gap,
@@ -205,6 +213,7 @@ mod tests {
             normal_force: f,
             approach_speed: [Some(1.0), Some(0.5)],
             speed,
+            angular_speed: 0.0,
             height,
         }
     }
@@ -223,6 +232,23 @@ mod tests {
         assert_eq!(o.first_contact_time, Some(0.5));
         assert_eq!(o.contact_speed_m_s, 1.0);
         assert!((o.stopped_time.unwrap() - 0.8).abs() < 1e-3);
+    }
+
+    #[test]
+    fn a_box_turning_between_the_pads_is_caught_and_its_spin_reported() {
+        let mut j = Judge::new(&WorldConfig::default());
+        for i in 0..2000 {
+            let t = i as f64 * 1e-3;
+            let f = if t >= 0.5 { [80.0, 80.0] } else { [0.0, 0.0] };
+            let speed = if t < 0.8 { 1.0 } else { 0.01 };
+            j.observe(StepObservation {
+                angular_speed: 3.0 + t,
+                ..obs(t, f, speed, 0.6)
+            });
+        }
+        let o = j.outcome();
+        assert!(o.caught, "the success test judges the CoM: {o:?}");
+        assert!((o.final_angular_speed_rad_s - 4.999).abs() < 1e-9, "{o:?}");
     }
 
     #[test]

@@ -400,6 +400,7 @@ impl World {
             normal_force: normal,
             approach_speed: approach,
             speed,
+            angular_speed: self.object.angular_velocity().norm(),
             height: self.object.position.z,
         });
         if self.time() >= self.next_log - 0.5 * h {
