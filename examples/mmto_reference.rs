@@ -26,32 +26,18 @@ fn median(mut v: Vec<f64>) -> f64 {
     }
 }
 
+#[path = "common/reference_states.rs"]
+mod reference_states;
+
 fn perturbed_states(name: &str) -> Result<Vec<[f64; 12]>> {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../shared/reference/mmto-reference/reference-solution.json"
-    );
-    let Ok(text) = std::fs::read_to_string(path) else {
-        eprintln!("note: {path} absent, no warm starts");
-        return Ok(Vec::new());
-    };
-    let json: serde_json::Value = serde_json::from_str(&text)?;
-    let states = json["cases"][name]["warm_perturbed_initial_states"]
-        .as_array()
-        .context("warm_perturbed_initial_states")?;
-    states
-        .iter()
-        .map(|s| {
-            let v: Vec<f64> = s
-                .as_array()
-                .context("state")?
-                .iter()
-                .filter_map(serde_json::Value::as_f64)
-                .collect();
-            v.try_into()
-                .map_err(|_| anyhow::anyhow!("state of length != 12"))
-        })
-        .collect()
+    let states = reference_states::perturbed_states(name)?;
+    if states.is_none() {
+        eprintln!(
+            "note: {} absent, no warm starts",
+            reference_states::REFERENCE_SOLUTION
+        );
+    }
+    Ok(states.unwrap_or_default())
 }
 
 fn timed(f: impl FnOnce() -> Solution) -> (Solution, f64) {

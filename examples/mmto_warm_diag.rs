@@ -26,28 +26,16 @@ fn median(v: &mut [f64]) -> f64 {
     }
 }
 
+#[path = "common/reference_states.rs"]
+mod reference_states;
+
 fn states(name: &str) -> Result<Vec<[f64; 12]>> {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../shared/reference/mmto-reference/reference-solution.json"
-    );
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {path}"))?;
-    let json: serde_json::Value = serde_json::from_str(&text)?;
-    json["cases"][name]["warm_perturbed_initial_states"]
-        .as_array()
-        .context("warm_perturbed_initial_states")?
-        .iter()
-        .map(|s| {
-            let v: Vec<f64> = s
-                .as_array()
-                .context("state")?
-                .iter()
-                .filter_map(serde_json::Value::as_f64)
-                .collect();
-            v.try_into()
-                .map_err(|_| anyhow::anyhow!("state of length != 12"))
-        })
-        .collect()
+    reference_states::perturbed_states(name)?.with_context(|| {
+        format!(
+            "reading {}: the perturbed states are needed",
+            reference_states::REFERENCE_SOLUTION
+        )
+    })
 }
 
 fn main() -> Result<()> {
