@@ -406,16 +406,8 @@ impl Capture {
         pads: &[Vector3<f64>; 2],
         pad_velocities: &[Vector3<f64>; 2],
     ) -> Vector3<f64> {
-        let Some(axis) = (pads[1] - pads[0]).try_normalize(1e-6) else {
-            return Vector3::zeros();
-        };
         let relative = object.velocity - (pad_velocities[0] + pad_velocities[1]) * 0.5;
-        let across = relative - axis * axis.dot(&relative);
-        if across.iter().all(|x| x.is_finite()) {
-            across
-        } else {
-            Vector3::zeros()
-        }
+        Self::across_line(pads, &relative)
     }
 
     /// The CoM's velocity relative to the grip line from a rotation `w` about it:
@@ -427,13 +419,18 @@ impl Capture {
         w: &Vector3<f64>,
         lead: f64,
     ) -> Vector3<f64> {
+        let lever = object.position - (pads[0] + pads[1]) * 0.5;
+        let lever = UnitQuaternion::from_scaled_axis(w * lead) * lever;
+        Self::across_line(pads, &w.cross(&lever))
+    }
+
+    /// The part of `v` across the line through both pads; zero when the pads
+    /// coincide or the result is not finite.
+    fn across_line(pads: &[Vector3<f64>; 2], v: &Vector3<f64>) -> Vector3<f64> {
         let Some(axis) = (pads[1] - pads[0]).try_normalize(1e-6) else {
             return Vector3::zeros();
         };
-        let lever = object.position - (pads[0] + pads[1]) * 0.5;
-        let lever = UnitQuaternion::from_scaled_axis(w * lead) * lever;
-        let v = w.cross(&lever);
-        let across = v - axis * axis.dot(&v);
+        let across = v - axis * axis.dot(v);
         if across.iter().all(|x| x.is_finite()) {
             across
         } else {
